@@ -1,0 +1,347 @@
+"""The paper's climbing bounds (section IV-B3) and static stability, from the Pinocchio model.
+
+Definitions (all lengths in m, computed from the model, never typed in):
+
+* ``h0``: maximum over the gait cycle of the head-joint height above flat ground, with
+  the robot resting quasi-statically (:mod:`climbcap.rest`) at every sampled phase;
+* ``L_c``: distance from the head-joint pitch axis to the centre of mass of everything
+  ahead of the head joint (head segment, its legs, antenna) at the nominal pose;
+* ``L_h``: the largest distance, over the gait cycle, from the head-joint pitch axis to
+  a front-leg hook point (the distal tip of a front foot);
+* ``L``: distance along the body between the hips of the head and the tail segments at
+  the nominal pose;
+* ``H' = sin(0.8 atan mu) L``, ``b1 = h0 + max(L_c, L_h)``, ``b2 = H'``,
+  ``H_max = min(b1, b2)``.
+
+Distances to the head joint are measured from its pitch axis: they are the radii of the
+arcs the points sweep when the head joint pitches, which is what lifts them over an edge.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import pinocchio as pin
+
+from .design import RobotDesign
+from .gait import PAPER_GAIT, GaitParameters, gait_pose, phase_grid
+from .model import RobotModel, build_model
+from .rest import RestPose, rest_on_ground
+from .sampling import KinematicSamples, sample_kinematics
+from .support import support_margin
+
+__all__ = [
+    "ClimbingBounds", "GaitStability", "HeadRaiseCase", "HeadRaiseAnalysis", "ClimbingReport",
+    "analyze", "climbing_bounds", "friction_bound", "model_for",
+]
+
+GRAVITY = 9.81
+"""m s^-2."""
+
+
+def friction_bound(mu, length):
+    """H' = sin(0.8 atan(mu)) L, m: the obstacle height at which the body's slope reaches
+    80 % of the friction angle (paper, bound b2)."""
+    return np.sin(0.8 * np.arctan(mu)) * length
+
+
+@lru_cache(maxsize=64)
+def model_for(design: RobotDesign) -> RobotModel:
+    """The (cached) Pinocchio model of ``design``."""
+    return build_model(design)
+
+
+@dataclass(frozen=True)
+class ClimbingBounds:
+    """Every term of the paper's bounds, m (angles rad). ``binding`` is ``"b1"`` or ``"b2"``."""
+
+    h0: float
+    h0_phase: float
+    L_c: float
+    L_h: float
+    L_h_phase: float
+    L: float
+    mu: float
+    H_prime: float
+    b1: float
+    b2: float
+    H_max: float
+    binding: str
+    pivot: str
+    """``"leg"`` when L_h >= L_c (the front legs hook the edge), else ``"belly"``."""
+    units: str = "m"
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class GaitStability:
+    """Static stability at the sampled phases of one gait cycle.
+
+    The support polygon holds the stance feet (by the gait schedule) that the rigid rest
+    leaves at most ``stance_gap_tolerance`` above the ground (legs and toes are
+    compliant), and every support the rest puts on the ground. ``margin`` (S,) is the
+    signed distance of the centre of mass's ground projection to that polygon, m.
+    ``contacts`` counts the supports in it; ``stance_gap`` is the largest height of a
+    stance foot above the ground in the rigid rest, m.
+    """
+
+    phase: np.ndarray
+    margin: np.ndarray
+    contacts: np.ndarray
+    stance_gap: np.ndarray
+    head_joint_height: np.ndarray
+    stance_gap_tolerance: float
+    margin_tolerance: float
+
+    @property
+    def min_margin(self) -> float:
+        return float(self.margin.min())
+
+    @property
+    def min_margin_phase(self) -> float:
+        return float(self.phase[int(np.argmin(self.margin))])
+
+    @property
+    def stable(self) -> bool:
+        """True when the margin exceeds ``margin_tolerance`` at every sampled phase."""
+        return self.min_margin > self.margin_tolerance
+
+    def as_dict(self) -> dict:
+        return {"min_margin": self.min_margin, "min_margin_phase": self.min_margin_phase,
+                "stable": self.stable, "stance_gap_tolerance": self.stance_gap_tolerance,
+                "margin_tolerance": self.margin_tolerance, "phase": self.phase.tolist(),
+                "margin": self.margin.tolist(), "contacts": self.contacts.tolist(),
+                "stance_gap": self.stance_gap.tolist(),
+                "head_joint_height": self.head_joint_height.tolist()}
+
+
+@dataclass(frozen=True)
+class HeadRaiseCase:
+    """The first ``n_lifted`` segments lifted off the ground by body pitch joint ``n_lifted``."""
+
+    n_lifted: int
+    joint: str
+    lifted_mass: float
+    """Mass ahead of the joint, kg."""
+    torque: float
+    """Largest gravity torque about the joint over the raise angles, N m."""
+    torque_angle: float
+    torque_ratio: float
+    """torque / stall torque."""
+    margin: float
+    """Smallest stability margin over the raise angles with every remaining foot down, m."""
+    margin_angle: float
+    walking_margin: float
+    """Smallest margin over raise angles and gait phases with only the stance feet down, m."""
+    walking_margin_angle: float
+    liftable: bool
+    """torque <= stall torque."""
+    stable: bool
+    """Both margins exceed the margin tolerance."""
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class HeadRaiseAnalysis:
+    """The paper's argument: the servo can lift one segment stably, not two."""
+
+    cases: tuple[HeadRaiseCase, ...]
+    stall_torque: float
+    angles: np.ndarray
+
+    def case(self, n_lifted: int) -> HeadRaiseCase:
+        return next(c for c in self.cases if c.n_lifted == n_lifted)
+
+    def as_dict(self) -> dict:
+        return {"stall_torque": self.stall_torque, "angles": self.angles.tolist(),
+                "cases": [c.as_dict() for c in self.cases]}
+
+
+@dataclass(frozen=True)
+class ClimbingReport:
+    """Bounds, gait-cycle stability and head-raise analysis of one design and gait."""
+
+    design: RobotDesign
+    gait: GaitParameters
+    bounds: ClimbingBounds
+    stability: GaitStability
+    head_raise: HeadRaiseAnalysis
+    versions: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        from .design_io import design_to_dict
+        return {"design": design_to_dict(self.design), "gait": dict(vars(self.gait)),
+                "bounds": self.bounds.as_dict(), "stability": self.stability.as_dict(),
+                "head_raise": self.head_raise.as_dict(), "versions": self.versions}
+
+
+# ------------------------------------------------------------------ computation
+def _rest_cycle(robot: RobotModel, gait: GaitParameters, samples: int, head_pitch: float | None):
+    pose = gait_pose(gait, robot.n_segments, phase_grid(samples))
+    q = robot.configurations(pose)
+    if head_pitch is not None:
+        q[:, robot.q_pitch[0]] = head_pitch
+    kin = sample_kinematics(robot, q)
+    up = kin.segment_up.mean(axis=1)
+    rest = rest_on_ground(kin.supports(), kin.com, up)
+    return pose, kin, rest
+
+
+def _nominal_lengths(robot: RobotModel) -> tuple[float, float]:
+    """(L_c, L) at the nominal pose."""
+    model, data = robot.model, robot.data
+    q = robot.neutral()
+    pin.centerOfMass(model, data, q, True)     # subtree CoMs: data.com[j] in joint j's frame
+    behind = int(robot.joint_yaw[0])
+    total, c_all = data.mass[0], data.com[0]
+    m_behind, c_behind = data.mass[behind], data.oMi[behind].act(data.com[behind])
+    c_front = (total * c_all - m_behind * c_behind) / (total - m_behind)
+    head = data.oMi[int(robot.joint_pitch[0])]
+    axis = head.rotation @ np.array([0.0, -1.0, 0.0])
+    L_c = _axis_distance(c_front[None] - head.translation[None], axis[None])[0]
+    hips = [data.oMi[int(j)].translation for j in robot.joint_shoulder[[0, -1]].reshape(-1)]
+    front, tail = 0.5 * (hips[0] + hips[1]), 0.5 * (hips[2] + hips[3])
+    return float(L_c), float(np.linalg.norm(front - tail))
+
+
+def _axis_distance(r: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    along = np.einsum("...i,...i->...", r, axis)
+    return np.linalg.norm(r - along[..., None] * axis, axis=-1)
+
+
+def _bounds(robot: RobotModel, pose, kin: KinematicSamples, rest: RestPose, mu: float) -> ClimbingBounds:
+    phase = pose.phase
+    head_height = rest.transform(kin.head_joint)[:, 2]
+    i_h0 = int(np.argmax(head_height))
+    hook_r = _axis_distance(kin.hooks - kin.head_joint[:, None, :], kin.head_axis[:, None, :])
+    hook_max = hook_r.max(axis=1)
+    i_lh = int(np.argmax(hook_max))
+    L_c, L = _nominal_lengths(robot)
+    h0, L_h = float(head_height[i_h0]), float(hook_max[i_lh])
+    H_prime = float(friction_bound(mu, L))
+    b1 = h0 + max(L_c, L_h)
+    b2 = H_prime
+    return ClimbingBounds(
+        h0=h0, h0_phase=float(phase[i_h0]), L_c=L_c, L_h=L_h, L_h_phase=float(phase[i_lh]), L=L,
+        mu=mu, H_prime=H_prime, b1=b1, b2=b2, H_max=min(b1, b2),
+        binding="b1" if b1 <= b2 else "b2", pivot="leg" if L_h >= L_c else "belly")
+
+
+def _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance) -> GaitStability:
+    S = len(pose)
+    heights = rest.heights
+    stance = np.zeros(heights.shape, bool)
+    n_feet = 2 * robot.n_segments
+    stance[:, :n_feet] = pose.stance.reshape(S, -1)
+    on_ground = heights <= 1e-6
+    support = on_ground | (stance & (heights <= stance_gap_tolerance))
+    world = rest.transform(kin.supports())
+    margin = support_margin(world[..., :2], support, rest.com[:, :2])
+    gap = np.where(stance, heights, 0.0).max(axis=1)
+    return GaitStability(phase=pose.phase, margin=margin, contacts=support.sum(axis=1),
+                         stance_gap=gap, head_joint_height=rest.transform(kin.head_joint)[:, 2],
+                         stance_gap_tolerance=stance_gap_tolerance,
+                         margin_tolerance=margin_tolerance)
+
+
+def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: float,
+                max_lifted: int = 2) -> HeadRaiseAnalysis:
+    """Lift segments 1..k (k = 1, 2) with body pitch joint k while the rest stands level.
+
+    Torque: gravity torque of everything ahead of joint k about its axis. Margins: of the
+    whole robot's centre of mass over the feet of the segments left on the ground, all of
+    them (standing) and, over the gait cycle, only those in stance (walking).
+    """
+    design, model, data = robot.design, robot.model, robot.data
+    N = robot.n_segments
+    S = len(pose)
+    q0 = robot.neutral()
+    cases = []
+    for k in range(1, min(max_lifted, N - 1) + 1):
+        rear = int(robot.segment_joint[k])            # first segment left on the ground
+        yaw, pitch = int(robot.joint_yaw[k - 1]), int(robot.joint_pitch[k - 1])
+        pin.forwardKinematics(model, data, q0)
+        nominal = pin.SE3(data.oMi[rear])
+        stance = pose.stance[:, k:, :].reshape(S, -1)
+        torques, standing, walking = [], [], []
+        for theta in angles:
+            q = q0.copy()
+            q[robot.q_pitch[k - 1]] = theta
+            pin.centerOfMass(model, data, q, True)     # subtree CoMs: data.com[j] in joint j's frame
+            to_world = nominal * data.oMi[rear].inverse()
+            total, m_behind = data.mass[0], data.mass[yaw]
+            c_behind = data.oMi[yaw].act(data.com[yaw])
+            c_front = to_world.act((total * data.com[0] - m_behind * c_behind) / (total - m_behind))
+            joint = to_world * data.oMi[pitch]
+            axis = joint.rotation @ np.array([0.0, -1.0, 0.0])
+            weight = np.array([0.0, 0.0, -GRAVITY * (total - m_behind)])
+            torques.append(abs(float(axis @ np.cross(c_front - joint.translation, weight))))
+            soles = np.array([(to_world * data.oMi[int(robot.joint_lift[j, s])]).act(robot.sole_offset[j, s])
+                              for j in range(k, N) for s in range(2)])
+            com = to_world.act(data.com[0])[:2]
+            standing.append(float(support_margin(soles[None, :, :2], np.ones((1, len(soles)), bool),
+                                                 com[None])[0]))
+            walking.append(float(support_margin(np.broadcast_to(soles[:, :2], (S, len(soles), 2)),
+                                                stance, np.broadcast_to(com, (S, 2))).min()))
+        it, im, iw = int(np.argmax(torques)), int(np.argmin(standing)), int(np.argmin(walking))
+        cases.append(HeadRaiseCase(
+            n_lifted=k, joint=f"body_pitch_{k}", lifted_mass=float(data.mass[0] - data.mass[yaw]),
+            torque=torques[it], torque_angle=float(angles[it]),
+            torque_ratio=torques[it] / design.stall_torque,
+            margin=standing[im], margin_angle=float(angles[im]),
+            walking_margin=walking[iw], walking_margin_angle=float(angles[iw]),
+            liftable=torques[it] <= design.stall_torque,
+            stable=min(standing[im], walking[iw]) > margin_tolerance))
+    return HeadRaiseAnalysis(tuple(cases), design.stall_torque, angles)
+
+
+def climbing_bounds(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float | None = None,
+                    samples: int = 48, head_pitch: float | None = 0.0) -> ClimbingBounds:
+    """The paper's bounds for ``design`` walking with ``gait`` (``mu`` overrides the design's).
+
+    ``head_pitch`` (rad): the angle the head joint holds while every other joint follows
+    the gait, as under the feedback controller, which commands the head joint itself;
+    ``None`` lets the head joint follow the vertical wave too.
+    """
+    robot = model_for(design)
+    pose, kin, rest = _rest_cycle(robot, gait, samples, head_pitch)
+    return _bounds(robot, pose, kin, rest, design.mu if mu is None else _check_mu(mu))
+
+
+def _check_mu(mu) -> float:
+    from .design import _positive
+    return _positive("", "mu", mu, "(dimensionless)")
+
+
+def analyze(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float | None = None,
+            samples: int = 48, stance_gap_tolerance: float = 0.05, margin_tolerance: float = 1e-3,
+            raise_angles: int = 7, head_pitch: float | None = 0.0) -> ClimbingReport:
+    """Full report: bounds, stability over the gait cycle and the head-raise analysis.
+
+    ``stance_gap_tolerance`` (m): a stance foot the rigid rest leaves at most this far above
+    the ground still supports (see :class:`GaitStability`); ``margin_tolerance`` (m): a margin must exceed it to count
+    as stable; ``raise_angles``: head-raise angles sampled in [0, min(pi/2, upper limit)];
+    ``head_pitch``: as in :func:`climbing_bounds`.
+    """
+    robot = model_for(design)
+    mu = design.mu if mu is None else _check_mu(mu)
+    pose, kin, rest = _rest_cycle(robot, gait, samples, head_pitch)
+    top = min(math.pi / 2, design.limits.body_pitch[1])
+    return ClimbingReport(
+        design=design, gait=gait,
+        bounds=_bounds(robot, pose, kin, rest, mu),
+        stability=_stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance),
+        head_raise=_head_raise(robot, pose, np.linspace(0.0, top, raise_angles), margin_tolerance),
+        versions=_versions())
+
+
+def _versions() -> dict:
+    from . import __version__
+    return {"climbcap": __version__, "pinocchio": pin.__version__}

@@ -1,0 +1,142 @@
+"""Wave templates of the paper (section II, eqs. 1-3), vectorized over phase.
+
+The gait phase ``tau_b`` (rad, ``2 pi`` per gait cycle) drives everything:
+
+* body yaw wave (eq. 2): ``theta_body(i) = Theta_body cos(tau_b - 2 pi xi (i-1) / N)``,
+  body joint ``i = 1 .. N-1`` (joint ``i`` joins segment ``i`` and ``i+1``);
+* vertical wave (eq. 3): ``theta_v(i) = A_v cos(2 tau_b - 4 pi xi (i-1) / N)``;
+* contact phase ``tau_c = tau_b - (xi / N + 1/2) pi``; leg ``i = 1 .. N`` on the left
+  has ``phi = mod(tau_c - 2 pi xi (i-1) / N, 2 pi)`` and the right leg ``phi + pi``;
+* shoulder (eq. 1): ``Theta_leg cos(phi / (2D))`` in stance (``phi < 2 pi D``: the leg
+  retracts from ``+Theta_leg`` to ``-Theta_leg``), ``-Theta_leg cos((phi - 2 pi D) /
+  (2 (1 - D)))`` in swing. The paper writes ``tau_c`` where ``phi`` is meant.
+* lift (our choice; the paper gives only the shoulder angle): 0 in stance, and
+  ``lift_amplitude sin(pi (phi - 2 pi D) / (2 pi (1 - D)))`` in swing, so a foot is on
+  the ground exactly in stance and leaves it smoothly in swing.
+
+Sign conventions (tested against the Pinocchio model): a positive body pitch raises
+the part ahead of the joint; a positive body yaw turns the part ahead to the left; a
+positive shoulder angle swings the foot forward; a positive lift raises the foot.
+``mirror=True`` reflects the gait left/right (yaw negated, left and right legs swap).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .design import _number, _non_negative, _positive, _set
+from .errors import DesignError
+
+__all__ = ["GaitParameters", "GaitPose", "gait_pose", "phase_grid", "PAPER_GAIT"]
+
+
+@dataclass(frozen=True)
+class GaitParameters:
+    """Gait template parameters (angles rad, period s)."""
+
+    leg_amplitude: float = math.pi / 6
+    """Theta_leg: shoulder amplitude."""
+    body_amplitude: float = math.pi / 18
+    """Theta_body: horizontal body-wave amplitude."""
+    vertical_amplitude: float = math.pi / 9
+    """A_v: vertical body-wave amplitude."""
+    wave_number: float = 1.5
+    """xi: spatial waves along the body (same for legs and body, xi^b = xi)."""
+    duty_factor: float = 0.5
+    """D: fraction of the cycle each leg is in stance."""
+    lift_amplitude: float = math.pi / 6
+    """Peak lift-joint angle in swing (not in the paper; see module docs)."""
+    period: float = 3.0
+    """Gait cycle duration, s (the paper: 3 s)."""
+    mirror: bool = False
+    """Reflect the gait left/right."""
+
+    def __post_init__(self) -> None:
+        for name in ("leg_amplitude", "body_amplitude", "vertical_amplitude", "lift_amplitude"):
+            _set(self, name, _non_negative("gait", name, getattr(self, name), "rad"))
+        _set(self, "wave_number", _positive("gait", "wave_number", self.wave_number, ""))
+        _set(self, "period", _positive("gait", "period", self.period, "s"))
+        d = _number("gait", "duty_factor", self.duty_factor, "")
+        if not 0.0 < d < 1.0:
+            raise DesignError("gait.duty_factor", f"must be in (0, 1), got {d:g}", d)
+        _set(self, "duty_factor", d)
+        if not isinstance(self.mirror, bool):
+            raise DesignError("gait.mirror", f"must be true or false, got {self.mirror!r}",
+                              self.mirror)
+
+    def replace(self, **changes) -> "GaitParameters":
+        return dataclasses.replace(self, **changes)
+
+    def mirrored(self) -> "GaitParameters":
+        return dataclasses.replace(self, mirror=not self.mirror)
+
+
+PAPER_GAIT = GaitParameters()
+"""The gait of the paper's feedback experiments (Theta_leg = pi/6, Theta_body = pi/18,
+A_v = pi/9, xi = 1.5, D = 0.5)."""
+
+
+@dataclass(frozen=True)
+class GaitPose:
+    """Joint angles over ``S`` phases for an ``N``-segment robot (rad).
+
+    ``body_yaw`` and ``body_pitch``: (S, N-1); ``shoulder``, ``lift`` and ``stance``:
+    (S, N, 2) with side 0 = left, 1 = right; ``phase``: (S,).
+    """
+
+    phase: np.ndarray
+    body_yaw: np.ndarray
+    body_pitch: np.ndarray
+    shoulder: np.ndarray
+    lift: np.ndarray
+    stance: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.phase)
+
+
+def phase_grid(samples: int) -> np.ndarray:
+    """``samples`` gait phases evenly covering one cycle, rad."""
+    if samples < 1:
+        raise ValueError(f"samples must be >= 1, got {samples}")
+    return np.arange(samples) * (2.0 * np.pi / samples)
+
+
+def _leg_angles(phi: np.ndarray, gait: GaitParameters) -> tuple[np.ndarray, ...]:
+    D = gait.duty_factor
+    stance = phi < 2.0 * np.pi * D
+    swing_progress = (phi - 2.0 * np.pi * D) / (2.0 * np.pi * (1.0 - D))  # 0..1 in swing
+    shoulder = np.where(stance,
+                        gait.leg_amplitude * np.cos(phi / (2.0 * D)),
+                        -gait.leg_amplitude * np.cos(np.pi * swing_progress))
+    lift = np.where(stance, 0.0, gait.lift_amplitude * np.sin(np.pi * np.clip(swing_progress, 0, 1)))
+    return shoulder, lift, stance
+
+
+def gait_pose(gait: GaitParameters, n_segments: int, phase) -> GaitPose:
+    """Evaluate the wave templates at gait phases ``phase`` (rad, scalar or array)."""
+    tau_b = np.atleast_1d(np.asarray(phase, dtype=float))
+    if tau_b.ndim != 1:
+        raise ValueError("phase must be a scalar or a 1-D array")
+    if not np.all(np.isfinite(tau_b)):
+        raise ValueError("phase must be finite")
+    N, xi = n_segments, gait.wave_number
+    joint = np.arange(N - 1)          # i - 1 for body joints
+    seg = np.arange(N)                # i - 1 for legs
+    shift = 2.0 * np.pi * xi / N
+    body_yaw = gait.body_amplitude * np.cos(tau_b[:, None] - shift * joint[None, :])
+    body_pitch = gait.vertical_amplitude * np.cos(2.0 * tau_b[:, None] - 2.0 * shift * joint[None, :])
+    tau_c = tau_b - (xi / N + 0.5) * np.pi
+    left_offset, right_offset = (np.pi, 0.0) if gait.mirror else (0.0, np.pi)
+    phi = np.empty((len(tau_b), N, 2))
+    phi[:, :, 0] = tau_c[:, None] - shift * seg[None, :] + left_offset
+    phi[:, :, 1] = tau_c[:, None] - shift * seg[None, :] + right_offset
+    phi = np.mod(phi, 2.0 * np.pi)
+    shoulder, lift, stance = _leg_angles(phi, gait)
+    if gait.mirror:
+        body_yaw = -body_yaw
+    return GaitPose(tau_b, body_yaw, body_pitch, shoulder, lift, stance)

@@ -1,0 +1,199 @@
+"""Quasi-static resting pose of a rigid shape on flat ground, vectorized over samples.
+
+Method (quasi-static settling). For each sample the robot's shape is rigid (joint
+angles fixed) and its candidate supports are points (foot soles, belly corners):
+
+1. orient the shape so that a chosen "up" direction of the body is vertical, and drop
+   it until its lowest support touches the ground ``z = 0``;
+2. tip about that point toward the centre of mass until a second support touches;
+3. tip about the edge through the two contacts toward the centre of mass until a third
+   support touches;
+4. if the vertical through the centre of mass passes inside the contact triangle, the
+   shape rests (every support is on or above the ground and gravity holds it on three
+   supports); otherwise tip about the triangle edge the centre of mass lies beyond and
+   go to 4.
+
+Each tip lowers the centre of mass, so the walk ends on a lower convex-hull facet of
+the supports that holds the centre of mass: the equilibrium reached by letting the
+robot settle from the starting orientation. Ties between supports that touch at the
+same angle (coplanar feet) go to the support farthest toward the centre of mass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import RestPoseError
+
+__all__ = ["RestPose", "rest_on_ground", "rotation_between"]
+
+
+@dataclass(frozen=True)
+class RestPose:
+    """Rigid placement of ``S`` shapes on the ground: ``world = rotation @ p + translation``."""
+
+    rotation: np.ndarray      # (S, 3, 3)
+    translation: np.ndarray   # (S, 3)
+    heights: np.ndarray       # (S, n) support heights above ground after resting, m
+    com: np.ndarray           # (S, 3) centre of mass in world, m
+
+    def transform(self, points: np.ndarray) -> np.ndarray:
+        """World coordinates of body points ``(S, n, 3)`` or ``(S, 3)``."""
+        if points.ndim == 2:
+            return np.einsum("sij,sj->si", self.rotation, points) + self.translation
+        return np.einsum("sij,snj->sni", self.rotation, points) + self.translation[:, None, :]
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(S, 3, 3) rotations taking unit vectors ``a`` (S, 3) onto ``b`` (S, 3)."""
+    v = np.cross(a, b)
+    c = np.einsum("si,si->s", a, b)
+    vx = np.zeros((len(a), 3, 3))
+    vx[:, 0, 1], vx[:, 0, 2] = -v[:, 2], v[:, 1]
+    vx[:, 1, 0], vx[:, 1, 2] = v[:, 2], -v[:, 0]
+    vx[:, 2, 0], vx[:, 2, 1] = -v[:, 1], v[:, 0]
+    if np.any(c <= -1.0 + 1e-12):
+        raise RestPoseError("cannot orient a shape upside down (up vector points at -z)")
+    k = 1.0 / (1.0 + c)
+    return np.eye(3)[None] + vx + np.einsum("sij,sjk->sik", vx, vx) * k[:, None, None]
+
+
+def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(S, 3, 3) Rodrigues rotations about horizontal unit axes (S, 3) by ``angle`` (S,)."""
+    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1.0 - c
+    R = np.empty((len(axis), 3, 3))
+    R[:, 0, 0] = c + x * x * C
+    R[:, 0, 1] = x * y * C - z * s
+    R[:, 0, 2] = x * z * C + y * s
+    R[:, 1, 0] = y * x * C + z * s
+    R[:, 1, 1] = c + y * y * C
+    R[:, 1, 2] = y * z * C - x * s
+    R[:, 2, 0] = z * x * C - y * s
+    R[:, 2, 1] = z * y * C + x * s
+    R[:, 2, 2] = c + z * z * C
+    return R
+
+
+class _Settler:
+    """State of the vectorized settling walk."""
+
+    def __init__(self, points, com, up, scale):
+        S = len(points)
+        self.rows = np.arange(S)
+        self.tol = 1e-9 * scale
+        self.R = rotation_between(up, np.broadcast_to([0.0, 0.0, 1.0], (S, 3)))
+        self.P = np.einsum("sij,snj->sni", self.R, points)
+        self.C = np.einsum("sij,sj->si", self.R, com)
+        self.t = np.zeros((S, 3))
+        lowest = self.P[:, :, 2].min(axis=1)
+        self.P[:, :, 2] -= lowest[:, None]
+        self.C[:, 2] -= lowest
+        self.t[:, 2] = -lowest
+
+    def tip(self, pivot_index, direction, active):
+        """Rotate active samples about the horizontal axis through ``pivot`` normal to
+        ``direction`` (unit, horizontal) so the ``direction`` side goes down, until the
+        next support touches. Returns that support's index (-1 where none)."""
+        rows = self.rows
+        pivot = self.P[rows, pivot_index]
+        rel = self.P - pivot[:, None, :]
+        s = np.einsum("sni,si->sn", rel[:, :, :2], direction[:, :2])
+        h = np.maximum(self.P[:, :, 2], 0.0)
+        candidate = s > self.tol
+        phi = np.where(candidate, np.arctan2(h, np.where(candidate, s, 1.0)), np.inf)
+        phi_min = phi.min(axis=1)
+        ties = candidate & (phi <= phi_min[:, None] + 1e-9)
+        touching = np.argmax(np.where(ties, s, -np.inf), axis=1)
+        found = np.isfinite(phi_min) & active
+        angle = np.where(found, phi_min, 0.0)
+        axis = np.cross(np.broadcast_to([0.0, 0.0, 1.0], direction.shape), direction)
+        R = _axis_rotation(axis, angle)
+        self.P = np.einsum("sij,snj->sni", R, rel) + pivot[:, None, :]
+        self.C = np.einsum("sij,sj->si", R, self.C - pivot) + pivot
+        self.R = np.einsum("sij,sjk->sik", R, self.R)
+        self.t = np.einsum("sij,sj->si", R, self.t - pivot) + pivot
+        self.P[:, :, 2] = np.where(np.abs(self.P[:, :, 2]) < self.tol, 0.0, self.P[:, :, 2])
+        return np.where(found, touching, -1)
+
+
+def _unit(v, tol):
+    n = np.linalg.norm(v, axis=-1)
+    ok = n > tol
+    return np.where(ok[:, None], v / np.where(ok, n, 1.0)[:, None], 0.0), ok
+
+
+def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
+                   max_iterations: int = 16) -> RestPose:
+    """Settle rigid shapes on flat ground (see module docs).
+
+    ``points`` (S, n, 3) candidate supports and ``com`` (S, 3) in a body frame, ``up``
+    (S, 3) the body direction that starts vertical. Raises :class:`RestPoseError` where
+    no resting facet holds the centre of mass (the shape falls over).
+    """
+    points = np.asarray(points, float)
+    com = np.asarray(com, float)
+    up = np.asarray(up, float)
+    up = up / np.linalg.norm(up, axis=1, keepdims=True)
+    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(com)) and np.all(np.isfinite(up))):
+        raise RestPoseError("non-finite support points or centre of mass")
+    scale = float(np.ptp(points.reshape(-1, 3), axis=0).max()) or 1.0
+    st = _Settler(points, com, up, scale)
+    rows = st.rows
+    S = len(points)
+    zero = np.zeros((S, 3))
+
+    # 1-2: lowest point, then tip about it toward the centre of mass
+    i1 = np.argmin(st.P[:, :, 2], axis=1)
+    d = zero.copy()
+    d[:, :2] = st.C[:, :2] - st.P[rows, i1, :2]
+    d, active = _unit(d, st.tol)
+    i2 = st.tip(i1, d, active)
+    done = ~active                       # balanced on a single point
+    failed = active & (i2 < 0)
+    i2 = np.where(i2 < 0, i1, i2)
+
+    # 3-4: tip about edges until the centre of mass is over a contact triangle
+    for _ in range(max_iterations):
+        active = ~done & ~failed
+        if not active.any():
+            break
+        e, _ = _unit(np.concatenate([(st.P[rows, i2] - st.P[rows, i1])[:, :2], np.zeros((S, 1))], 1),
+                     st.tol)
+        r = st.C - st.P[rows, i1]
+        r[:, 2] = 0.0
+        w = r - np.einsum("si,si->s", r, e)[:, None] * e
+        w, off_edge = _unit(w, st.tol)
+        done |= active & ~off_edge       # centre of mass over the contact edge
+        active &= off_edge
+        i3 = st.tip(i1, w, active)
+        failed |= active & (i3 < 0)
+        active &= i3 >= 0
+        i3 = np.where(i3 < 0, i1, i3)
+        # barycentric coordinates of the CoM in triangle (i1, i2, i3)
+        a, b, c = st.P[rows, i1, :2], st.P[rows, i2, :2], st.P[rows, i3, :2]
+        v0, v1, v2 = b - a, c - a, st.C[:, :2] - a
+        den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+        den = np.where(np.abs(den) < st.tol**2, np.nan, den)
+        l2 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
+        l3 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
+        lam = np.stack([1.0 - l2 - l3, l2, l3], axis=1)
+        lam = np.where(np.isnan(lam), 0.0, lam)
+        inside = np.all(lam >= -1e-9, axis=1)
+        done |= active & inside
+        # drop the vertex opposite the edge the CoM lies beyond
+        drop = np.argmin(lam, axis=1)
+        tri = np.stack([i1, i2, i3], axis=1)
+        keep_a = np.where(drop == 0, tri[:, 1], tri[:, 0])
+        keep_b = np.where(drop == 2, tri[:, 1], tri[:, 2])
+        move = active & ~inside
+        i1 = np.where(move, keep_a, i1)
+        i2 = np.where(move, keep_b, i2)
+    if failed.any() or not done.all():
+        bad = np.flatnonzero(failed | ~done)
+        raise RestPoseError(f"no resting facet holds the centre of mass for sample(s) "
+                            f"{bad.tolist()}: the robot would fall over")
+    return RestPose(st.R, st.t, st.P[:, :, 2].copy(), st.C.copy())
