@@ -204,7 +204,7 @@ def _nominal_lengths(robot: RobotModel) -> tuple[float, float]:
     m_behind, c_behind = data.mass[behind], data.oMi[behind].act(data.com[behind])
     c_front = (total * c_all - m_behind * c_behind) / (total - m_behind)
     head = data.oMi[int(robot.joint_pitch[0])]
-    axis = head.rotation @ np.array([0.0, -1.0, 0.0])
+    axis = head.rotation[:, 1]                       # body_pitch_1 turns about +y
     L_c = _axis_distance(c_front[None] - head.translation[None], axis[None])[0]
     hips = [data.oMi[int(j)].translation for j in robot.joint_shoulder[[0, -1]].reshape(-1)]
     front, tail = 0.5 * (hips[0] + hips[1]), 0.5 * (hips[2] + hips[3])
@@ -251,6 +251,17 @@ def _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance) -
                          margin_tolerance=margin_tolerance)
 
 
+def _front_com(robot: RobotModel, k: int) -> tuple[float, np.ndarray]:
+    """Mass (kg) and root-frame CoM (m) of everything ahead of body joint ``k`` at the
+    nominal pose; it is rigid in the root (head) frame whatever joint ``k`` does."""
+    model, data = robot.model, robot.data
+    pin.centerOfMass(model, data, robot.neutral(), True)   # data.com[j]: in joint j's frame
+    behind = int(robot.joint_yaw[k - 1])
+    total, m_behind = data.mass[0], data.mass[behind]
+    c_behind = data.oMi[behind].act(data.com[behind])
+    return total - m_behind, (total * data.com[0] - m_behind * c_behind) / (total - m_behind)
+
+
 def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: float,
                 max_lifted: int = 2) -> HeadRaiseAnalysis:
     """Lift segments 1..k (k = 1, 2) with body pitch joint k while the rest stands level.
@@ -259,46 +270,45 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     whole robot's centre of mass over the feet of the segments left on the ground, all of
     them (standing) and, over the gait cycle, only those in stance (walking).
     """
-    design, model, data = robot.design, robot.model, robot.data
-    N = robot.n_segments
-    S = len(pose)
-    q0 = robot.neutral()
+    design, N, S, A = robot.design, robot.n_segments, len(pose), len(angles)
     cases = []
     for k in range(1, min(max_lifted, N - 1) + 1):
-        rear = int(robot.segment_joint[k])            # first segment left on the ground
-        yaw, pitch = int(robot.joint_yaw[k - 1]), int(robot.joint_pitch[k - 1])
-        pin.forwardKinematics(model, data, q0)
-        nominal = pin.SE3(data.oMi[rear])
-        stance = pose.stance[:, k:, :].reshape(S, -1)
-        torques, standing, walking = [], [], []
-        for theta in angles:
-            q = q0.copy()
-            q[robot.q_pitch[k - 1]] = theta
-            pin.centerOfMass(model, data, q, True)     # subtree CoMs: data.com[j] in joint j's frame
-            to_world = nominal * data.oMi[rear].inverse()
-            total, m_behind = data.mass[0], data.mass[yaw]
-            c_behind = data.oMi[yaw].act(data.com[yaw])
-            c_front = to_world.act((total * data.com[0] - m_behind * c_behind) / (total - m_behind))
-            joint = to_world * data.oMi[pitch]
-            axis = joint.rotation @ np.array([0.0, -1.0, 0.0])
-            weight = np.array([0.0, 0.0, -GRAVITY * (total - m_behind)])
-            torques.append(abs(float(axis @ np.cross(c_front - joint.translation, weight))))
-            soles = np.array([(to_world * data.oMi[int(robot.joint_lift[j, s])]).act(robot.sole_offset[j, s])
-                              for j in range(k, N) for s in range(2)])
-            com = to_world.act(data.com[0])[:2]
-            standing.append(float(support_margin(soles[None, :, :2], np.ones((1, len(soles)), bool),
-                                                 com[None])[0]))
-            walking.append(float(support_margin(np.broadcast_to(soles[:, :2], (S, len(soles), 2)),
-                                                stance, np.broadcast_to(com, (S, 2))).min()))
-        it, im, iw = int(np.argmax(torques)), int(np.argmin(standing)), int(np.argmin(walking))
+        front_mass, front_com = _front_com(robot, k)
+        q = np.repeat(robot.neutral()[None], A, axis=0)
+        q[:, robot.q_pitch[k - 1]] = angles
+        kin = sample_kinematics(robot, q)
+        # world frame: segment k+1 (the first left on the ground) at its nominal placement
+        R_rear, t_rear = kin.segment_rotation[:, k], kin.segment_origin[:, k]
+        R0, t0 = kin.segment_rotation[0, k], kin.segment_origin[0, k]   # angle 0 is nominal
+        R = np.einsum("ij,akj->aik", R0, R_rear)                          # R0 R_rear^T
+        t = t0 - np.einsum("aij,aj->ai", R, t_rear)
+
+        def world(p):
+            return np.einsum("aij,a...j->a...i", R, p) + t.reshape((A,) + (1,) * (p.ndim - 2) + (3,))
+
+        joint = world(kin.segment_origin[:, k])
+        axis = np.einsum("aij,aj->ai", R, kin.segment_rotation[:, k, :, 1])
+        lever = np.einsum("aij,j->ai", R, front_com) + t - joint
+        torque = np.abs(np.einsum("ai,ai->a", axis, np.cross(lever, [0.0, 0.0, -GRAVITY * front_mass])))
+        soles = world(kin.soles[:, k:].reshape(A, -1, 3))[..., :2]               # (A, M, 2)
+        com = world(kin.com)[:, :2]
+        M = soles.shape[1]
+        # one polygon per raise angle and stance pattern; pattern 0: every foot down
+        patterns = np.unique(np.vstack([np.ones((1, M), bool), pose.stance[:, k:, :].reshape(S, M)]),
+                             axis=0)[::-1]
+        U = len(patterns)
+        margins = support_margin(np.repeat(soles, U, axis=0), np.tile(patterns, (A, 1)),
+                                 np.repeat(com, U, axis=0)).reshape(A, U)
+        standing, walking = margins[:, 0], margins[:, 1:].min(axis=1)
+        it, im, iw = int(np.argmax(torque)), int(np.argmin(standing)), int(np.argmin(walking))
         cases.append(HeadRaiseCase(
-            n_lifted=k, joint=f"body_pitch_{k}", lifted_mass=float(data.mass[0] - data.mass[yaw]),
-            torque=torques[it], torque_angle=float(angles[it]),
-            torque_ratio=torques[it] / design.stall_torque,
-            margin=standing[im], margin_angle=float(angles[im]),
-            walking_margin=walking[iw], walking_margin_angle=float(angles[iw]),
-            liftable=torques[it] <= design.stall_torque,
-            stable=min(standing[im], walking[iw]) > margin_tolerance))
+            n_lifted=k, joint=f"body_pitch_{k}", lifted_mass=float(front_mass),
+            torque=float(torque[it]), torque_angle=float(angles[it]),
+            torque_ratio=float(torque[it]) / design.stall_torque,
+            margin=float(standing[im]), margin_angle=float(angles[im]),
+            walking_margin=float(walking[iw]), walking_margin_angle=float(angles[iw]),
+            liftable=bool(torque[it] <= design.stall_torque),
+            stable=bool(min(standing[im], walking[iw]) > margin_tolerance)))
     return HeadRaiseAnalysis(tuple(cases), design.stall_torque, angles)
 
 

@@ -76,8 +76,12 @@ def design_from_dict(data: dict[str, Any]) -> RobotDesign:
     data.pop("gait", None)
     base = None
     if "base" in data:
-        from .presets import preset
-        base = preset(data.pop("base"))
+        from .presets import PRESETS
+        name = data.pop("base")
+        if not isinstance(name, str) or name not in PRESETS:
+            raise DesignError("base", f"must name a built-in preset ({', '.join(sorted(PRESETS))}), "
+                              f"got {name!r}", name)
+        base = PRESETS[name]
     allowed = set(_TOP) | set(_PARTS)
     unknown = sorted(set(data) - allowed)
     if unknown:
@@ -158,7 +162,7 @@ def save_design(design: RobotDesign, path: str | Path, gait: GaitParameters | No
     if gait is not None:
         data["gait"] = dataclasses.asdict(gait)
     path = Path(path)
-    path.write_text(tomli_w.dumps(data))
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
     return path
 
 
@@ -167,9 +171,9 @@ def with_overrides(design: RobotDesign, overrides: dict[str, Any]) -> RobotDesig
     data = design_to_dict(design)
     for key, value in overrides.items():
         part, _, name = key.rpartition(".")
-        target = data[part] if part else data
         if part and part not in _PARTS:
             raise DesignError(key, f"does not name a design table (known: {', '.join(_PARTS)})", value)
+        target = data[part] if part else data
         if name not in target:
             raise DesignError(key, "is not a known field", value)
         target[name] = value

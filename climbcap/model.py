@@ -2,9 +2,10 @@
 
 Kinematic tree (free-flyer root = the head segment, frame origin at the head joint):
 
-* body joint ``i = 1 .. N-1`` between segment ``i`` and ``i+1``: ``body_yaw_i`` (axis
-  -z, so a positive angle turns the part ahead to the left) followed at the same point
-  by ``body_pitch_i`` (axis -y, so a positive angle raises the part ahead);
+* body joint ``i = 1 .. N-1`` between segment ``i`` and ``i+1`` (the child is the part
+  behind): ``body_yaw_i`` (axis -z, so a positive angle turns the part ahead to the left
+  of the part behind) followed at the same point by ``body_pitch_i`` (axis +y, so a
+  positive angle raises the part ahead: the two parts form a V);
 * per segment ``k`` and side ``left``/``right`` a hip with ``shoulder_k_side`` (axis -z
   on the left, +z on the right: positive swings the foot forward) and ``lift_k_side``
   (axis +x on the left, -x on the right: positive raises the foot);
@@ -147,7 +148,7 @@ def build_model(design: RobotDesign) -> RobotModel:
                              np.array([0.0]), np.array([0.0]),
                              np.array([design.limits.body_yaw[0]]), np.array([design.limits.body_yaw[1]]))
         _body_frame(model, f"body_yaw_link_{k - 1}", yaw)
-        pitch = model.addJoint(yaw, pin.JointModelRevoluteUnaligned(0.0, -1.0, 0.0),
+        pitch = model.addJoint(yaw, pin.JointModelRevoluteUnaligned(0.0, 1.0, 0.0),
                                pin.SE3.Identity(), f"body_pitch_{k - 1}",
                                np.array([0.0]), np.array([0.0]),
                                np.array([design.limits.body_pitch[0]]), np.array([design.limits.body_pitch[1]]))

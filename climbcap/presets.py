@@ -35,7 +35,6 @@ PRESETS: dict[str, RobotDesign] = {"paper": _PAPER}
 
 def preset(name: str = "paper") -> RobotDesign:
     """A built-in design by name."""
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise DesignError("preset", f"must be one of {sorted(PRESETS)}, got {name!r}", name) from None
+    if not isinstance(name, str) or name not in PRESETS:
+        raise DesignError("preset", f"must be one of {sorted(PRESETS)}, got {name!r}", name)
+    return PRESETS[name]

@@ -28,7 +28,13 @@ class KinematicSamples:
     com: np.ndarray            # (S, 3) whole-robot centre of mass
     head_joint: np.ndarray     # (S, 3) head-joint position
     head_axis: np.ndarray      # (S, 3) unit axis of body_pitch_1 (raising the head is positive)
-    segment_up: np.ndarray     # (S, N, 3) z axis of every segment
+    segment_rotation: np.ndarray  # (S, N, 3, 3) orientation of every segment's joint frame
+    segment_origin: np.ndarray    # (S, N, 3) origin of every segment's joint frame
+
+    @property
+    def segment_up(self) -> np.ndarray:
+        """(S, N, 3) z axis of every segment."""
+        return self.segment_rotation[..., :, 2]
 
     def supports(self) -> np.ndarray:
         """(S, 6N, 3) candidate ground supports: soles first, then belly corners."""
@@ -62,7 +68,7 @@ def sample_kinematics(robot: RobotModel, q: np.ndarray) -> KinematicSamples:
     belly = np.einsum("snij,ncj->snci", R_seg, robot.belly_offset) + t_seg[:, :, None, :]
     if N > 1:
         head_joint = t_seg[:, 1]
-        head_axis = -R_seg[:, 1, :, 1]          # body_pitch_1 axis is -y of segment 2
+        head_axis = R_seg[:, 1, :, 1]           # body_pitch_1 axis is +y of segment 2
     else:  # pragma: no cover - designs have >= 2 segments
-        head_joint, head_axis = np.zeros((S, 3)), np.tile([0.0, -1.0, 0.0], (S, 1))
-    return KinematicSamples(soles, belly, hooks, com, head_joint, head_axis, R_seg[..., :, 2])
+        head_joint, head_axis = np.zeros((S, 3)), np.tile([0.0, 1.0, 0.0], (S, 1))
+    return KinematicSamples(soles, belly, hooks, com, head_joint, head_axis, R_seg, t_seg)

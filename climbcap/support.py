@@ -9,6 +9,7 @@ non-collinear contacts has no interior, so its margin is never positive.
 
 from __future__ import annotations
 
+from functools import lru_cache
 from itertools import combinations
 
 import numpy as np
@@ -27,6 +28,11 @@ def _compact(points: np.ndarray, mask: np.ndarray):
     return pts, valid, count
 
 
+@lru_cache(maxsize=None)
+def _pairs(K: int) -> np.ndarray:
+    return np.array(list(combinations(range(K), 2)), dtype=int).reshape(-1, 2)
+
+
 def _segment_distance(p, a, b):
     ab = b - a
     denom = np.einsum("...i,...i->...", ab, ab)
@@ -37,7 +43,12 @@ def _segment_distance(p, a, b):
 
 def support_margin(points: np.ndarray, mask: np.ndarray, com: np.ndarray, *,
                    tolerance: float = 1e-9) -> np.ndarray:
-    """Signed margin (S,) of ``com`` (S, 2) w.r.t. the hull of ``points[mask]`` (S, n, 2)."""
+    """Signed margin (S,) of ``com`` (S, 2) w.r.t. the hull of ``points[mask]`` (S, n, 2), m.
+
+    A pair of contacts spans a hull edge when every other contact lies on one side of
+    the line through them; inside the hull the margin is the smallest distance to such
+    a line, outside it is minus the distance to the nearest hull edge.
+    """
     points = np.asarray(points, float)[..., :2]
     com = np.asarray(com, float)[..., :2]
     mask = np.asarray(mask, bool)
@@ -46,31 +57,34 @@ def support_margin(points: np.ndarray, mask: np.ndarray, com: np.ndarray, *,
     K = pts.shape[1]
     margin = np.full(S, -np.inf)
     one = count == 1
-    if one.any():
-        margin[one] = -np.linalg.norm(com[one] - pts[one, 0], axis=1)
+    margin[one] = -np.linalg.norm(com[one] - pts[one, 0], axis=1)
     if K < 2:
         return margin
-    pairs = np.array(list(combinations(range(K), 2)))
-    a, b = pts[:, pairs[:, 0]], pts[:, pairs[:, 1]]          # (S, P, 2)
-    pair_ok = valid[:, pairs[:, 0]] & valid[:, pairs[:, 1]]
-    edge = b - a
-    length = np.linalg.norm(edge, axis=-1)
-    pair_ok &= length > tolerance
-    normal = np.stack([-edge[..., 1], edge[..., 0]], axis=-1) / np.where(length > 0, length, 1.0)[..., None]
-    side = np.einsum("spi,ski->spk", normal, pts) - np.einsum("spi,spi->sp", normal, a)[..., None]
-    side = np.where(valid[:, None, :], side, 0.0)
-    left = np.all(side >= -tolerance, axis=2)
-    right = np.all(side <= tolerance, axis=2)
+    pairs = _pairs(K)
+    I, J = pairs[:, 0], pairs[:, 1]
+    px, py = pts[..., 0], pts[..., 1]
+    ax, ay = px[:, I], py[:, I]                                   # (S, P)
+    nx, ny = ay - py[:, J], px[:, J] - ax                         # normal (unnormalized)
+    length = np.hypot(nx, ny)
+    pair_ok = valid[:, I] & valid[:, J] & (length > tolerance)
+    inv = 1.0 / np.where(pair_ok, length, 1.0)
+    side = (nx[..., None] * (px[:, None, :] - ax[..., None])
+            + ny[..., None] * (py[:, None, :] - ay[..., None])) * inv[..., None]   # (S, P, K)
+    side[~np.broadcast_to(valid[:, None, :], side.shape)] = 0.0
+    left = (side >= -tolerance).all(axis=2)
+    right = (side <= tolerance).all(axis=2)
     hull = pair_ok & (left | right)
-    orient = np.where(left, 1.0, -1.0)
-    com_side = orient * (np.einsum("spi,si->sp", normal, com) - np.einsum("spi,spi->sp", normal, a))
-    inside_all = np.all(np.where(hull, com_side >= 0.0, True), axis=1)
-    # a polygon with area: some contact strictly off every hull line
-    has_area = np.any(hull & np.any(np.abs(side) > tolerance, axis=2), axis=1)
-    inside = inside_all & has_area & (count >= 3)
-    seg_dist = np.where(hull, _segment_distance(com[:, None, :], a, b), np.inf)
-    line_dist = np.where(hull, com_side, np.inf)
-    many = count >= 2
-    margin = np.where(many & inside, line_dist.min(axis=1), margin)
-    margin = np.where(many & ~inside, -seg_dist.min(axis=1), margin)
+    flat = left & right                                           # every contact on this line
+    orient = np.where(left, inv, -inv)
+    com_side = orient * (nx * (com[:, None, 0] - ax) + ny * (com[:, None, 1] - ay))
+    inside = ((com_side >= 0.0) | ~hull).all(axis=1) & (hull & ~flat).any(axis=1) & (count >= 3)
+    line = np.where(hull, com_side, np.inf).min(axis=1)
+    margin = np.where(inside, line, margin)
+    outside = ~inside & (count >= 2)
+    if outside.any():
+        o = np.flatnonzero(outside)
+        a = np.stack([ax[o], ay[o]], axis=-1)
+        b = np.stack([px[o][:, J], py[o][:, J]], axis=-1)
+        dist = np.where(hull[o], _segment_distance(com[o, None, :], a, b), np.inf)
+        margin[o] = -dist.min(axis=1)
     return margin

@@ -1,0 +1,114 @@
+"""The paper's numbers come out of the model, and each moves with what it depends on."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from climbcap import PAPER_GAIT
+from climbcap.bounds import analyze, climbing_bounds, friction_bound
+
+CM = 0.01
+
+
+@pytest.fixture(scope="module")
+def report(paper):
+    return analyze(paper)
+
+
+def test_preset_reproduces_the_papers_bounds(report):
+    b = report.bounds
+    assert b.h0 == pytest.approx(7 * CM, abs=0.5 * CM)
+    assert b.L_c == pytest.approx(15 * CM, abs=0.5 * CM)
+    assert b.L_h == pytest.approx(17 * CM, abs=0.5 * CM)
+    assert b.L == pytest.approx(95 * CM, abs=1 * CM)
+    assert b.H_prime == pytest.approx(34 * CM, abs=1 * CM)
+    assert b.H_max == pytest.approx(24 * CM, abs=1 * CM)
+    assert b.binding == "b1" and b.pivot == "leg"
+
+
+def test_low_friction_makes_b2_bind(paper):
+    b = climbing_bounds(paper, mu=0.3)
+    assert b.binding == "b2"
+    assert b.H_max == pytest.approx(22 * CM, abs=1 * CM)
+    assert b.H_max == b.b2 < b.b1
+
+
+def test_friction_bound_formula():
+    assert friction_bound(0.5, 0.95) == pytest.approx(math.sin(0.8 * math.atan(0.5)) * 0.95)
+
+
+def test_head_raise_one_segment_yes_two_no(report, paper):
+    one, two = report.head_raise.case(1), report.head_raise.case(2)
+    assert one.liftable and one.stable
+    assert not two.liftable and not two.stable
+    assert one.torque < paper.stall_torque < two.torque
+    assert two.walking_margin < 0 < one.walking_margin
+
+
+def test_gait_cycle_is_statically_stable(report):
+    st = report.stability
+    assert st.stable and st.min_margin > 0
+    assert st.min_margin == st.margin.min()
+    assert st.min_margin_phase == st.phase[np.argmin(st.margin)]
+    assert len(st.phase) == 48 and np.all(st.contacts >= 3)
+
+
+def _moves(paper, field, factor, attr, gait=PAPER_GAIT):
+    part, _, name = field.rpartition(".")
+    if part:
+        changed = dataclasses.replace(paper, **{part: dataclasses.replace(getattr(paper, part),
+                                                                          **{name: getattr(getattr(paper, part), name) * factor})})
+    else:
+        changed = dataclasses.replace(paper, **{name: getattr(paper, name) * factor})
+    before = getattr(climbing_bounds(paper, gait), attr)
+    after = getattr(climbing_bounds(changed, gait), attr)
+    return before, after
+
+
+@pytest.mark.parametrize("field, attr, direction", [
+    ("belly_clearance", "h0", +1),
+    ("body.joint_height", "h0", +1),
+    ("masses.antenna", "L_c", +1),
+    ("head.length", "L_c", +1),
+    ("legs.length", "L_h", +1),
+    ("legs.setback", "L_h", -1),
+    ("body.segment_pitch", "L", +1),
+    ("head.length", "L", +1),
+    ("mu", "H_prime", +1),
+    ("body.segment_pitch", "H_prime", +1),
+])
+def test_each_figure_moves_with_its_parameter(paper, field, attr, direction):
+    before, after = _moves(paper, field, 1.1, attr)
+    assert direction * (after - before) > 1e-4, (field, attr, before, after)
+
+
+def test_vertical_amplitude_moves_h0(paper):
+    low = climbing_bounds(paper, PAPER_GAIT.replace(vertical_amplitude=0.0))
+    high = climbing_bounds(paper, PAPER_GAIT.replace(vertical_amplitude=2 * math.pi / 9))
+    assert low.h0 == pytest.approx(paper.head_joint_height, abs=1e-9)   # no wave: a = 6 cm
+    assert high.h0 > climbing_bounds(paper).h0 > low.h0
+
+
+def test_leg_amplitude_moves_L_h(paper):
+    assert (climbing_bounds(paper, PAPER_GAIT.replace(leg_amplitude=math.pi / 4)).L_h
+            > climbing_bounds(paper).L_h)
+
+
+def test_n_segments_moves_L(paper):
+    assert climbing_bounds(dataclasses.replace(paper, n_segments=8)).L > climbing_bounds(paper).L
+
+
+def test_head_raise_torque_follows_head_mass(paper):
+    heavy = dataclasses.replace(paper, masses=dataclasses.replace(paper.masses, head=2 * paper.masses.head))
+    assert analyze(heavy).head_raise.case(1).torque > analyze(paper).head_raise.case(1).torque
+
+
+def test_report_as_dict_is_plain(report):
+    import json
+    from climbcap.cli import _jsonable
+    text = json.dumps(_jsonable(report.as_dict()))
+    assert '"H_max"' in text and "NaN" not in text
