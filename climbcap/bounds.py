@@ -212,7 +212,7 @@ def _nominal_lengths(robot: RobotModel) -> tuple[float, float]:
 
 
 def _axis_distance(r: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    along = np.einsum("...i,...i->...", r, axis)
+    along = (r * axis).sum(axis=-1)
     return np.linalg.norm(r - along[..., None] * axis, axis=-1)
 
 
@@ -251,15 +251,20 @@ def _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance) -
                          margin_tolerance=margin_tolerance)
 
 
-def _front_com(robot: RobotModel, k: int) -> tuple[float, np.ndarray]:
-    """Mass (kg) and root-frame CoM (m) of everything ahead of body joint ``k`` at the
-    nominal pose; it is rigid in the root (head) frame whatever joint ``k`` does."""
+def _front_masses(robot: RobotModel, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mass (kg) and root-frame CoM (m) of everything ahead of each body joint in ``ks`` at
+    the nominal pose; that part is rigid in the root (head) frame whatever joint k does."""
     model, data = robot.model, robot.data
     pin.centerOfMass(model, data, robot.neutral(), True)   # data.com[j]: in joint j's frame
-    behind = int(robot.joint_yaw[k - 1])
-    total, m_behind = data.mass[0], data.mass[behind]
-    c_behind = data.oMi[behind].act(data.com[behind])
-    return total - m_behind, (total * data.com[0] - m_behind * c_behind) / (total - m_behind)
+    total, c_all = data.mass[0], data.com[0]
+    masses, coms = [], []
+    for k in ks:
+        behind = int(robot.joint_yaw[k - 1])
+        m_behind = data.mass[behind]
+        c_behind = data.oMi[behind].act(data.com[behind])
+        masses.append(total - m_behind)
+        coms.append((total * c_all - m_behind * c_behind) / (total - m_behind))
+    return np.array(masses), np.array(coms)
 
 
 def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: float,
@@ -268,47 +273,53 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
 
     Torque: gravity torque of everything ahead of joint k about its axis. Margins: of the
     whole robot's centre of mass over the feet of the segments left on the ground, all of
-    them (standing) and, over the gait cycle, only those in stance (walking).
+    them (standing) and, over the gait cycle, only those in stance (walking). Every case
+    and angle is evaluated in one batch (rows: case-major, then angle).
     """
     design, N, S, A = robot.design, robot.n_segments, len(pose), len(angles)
+    ks = np.arange(1, min(max_lifted, N - 1) + 1)
+    K = len(ks)
+    front_mass, front_com = _front_masses(robot, ks)
+    q = np.repeat(robot.neutral()[None], K * A, axis=0)
+    for c, k in enumerate(ks):
+        q[c * A:(c + 1) * A, robot.q_pitch[k - 1]] = angles
+    kin = sample_kinematics(robot, q)
+    rows = np.arange(K * A)
+    rear = np.repeat(ks, A)                   # segment index (0-based) of the first one left down
+    # world frame: that segment at its nominal placement (angle 0 is the nominal pose)
+    R_rear, t_rear = kin.segment_rotation[rows, rear], kin.segment_origin[rows, rear]
+    nominal = np.repeat(np.arange(K) * A, A)
+    R0, t0 = kin.segment_rotation[nominal, rear], kin.segment_origin[nominal, rear]
+    R = R0 @ R_rear.transpose(0, 2, 1)
+    t = t0 - (R @ t_rear[:, :, None])[:, :, 0]
+    joint = (R @ t_rear[:, :, None])[:, :, 0] + t
+    axis = (R @ kin.segment_rotation[rows, rear, :, 1:2])[:, :, 0]
+    weight = np.zeros((K * A, 3))
+    weight[:, 2] = -GRAVITY * np.repeat(front_mass, A)
+    lever = (R @ np.repeat(front_com, A, axis=0)[:, :, None])[:, :, 0] + t - joint
+    torque = np.abs((axis * np.cross(lever, weight)).sum(axis=1)).reshape(K, A)
+    soles = (kin.soles.reshape(K * A, 2 * N, 3) @ R.transpose(0, 2, 1) + t[:, None, :])[..., :2]
+    com = ((R @ kin.com[:, :, None])[:, :, 0] + t)[:, :2]
+    # one polygon per (case, angle, stance pattern); pattern 0: every foot down
+    patterns = np.unique(np.vstack([np.ones((1, 2 * N), bool), pose.stance.reshape(S, 2 * N)]),
+                         axis=0)[::-1]
+    U = len(patterns)
+    grounded = np.repeat(np.arange(N), 2)[None, :] >= rear[:, None]          # (K*A, 2N)
+    mask = patterns[None, :, :] & grounded[:, None, :]
+    margins = support_margin(np.repeat(soles, U, axis=0), mask.reshape(-1, 2 * N),
+                             np.repeat(com, U, axis=0)).reshape(K, A, U)
+    standing, walking = margins[:, :, 0], margins[:, :, 1:].min(axis=2)
     cases = []
-    for k in range(1, min(max_lifted, N - 1) + 1):
-        front_mass, front_com = _front_com(robot, k)
-        q = np.repeat(robot.neutral()[None], A, axis=0)
-        q[:, robot.q_pitch[k - 1]] = angles
-        kin = sample_kinematics(robot, q)
-        # world frame: segment k+1 (the first left on the ground) at its nominal placement
-        R_rear, t_rear = kin.segment_rotation[:, k], kin.segment_origin[:, k]
-        R0, t0 = kin.segment_rotation[0, k], kin.segment_origin[0, k]   # angle 0 is nominal
-        R = np.einsum("ij,akj->aik", R0, R_rear)                          # R0 R_rear^T
-        t = t0 - np.einsum("aij,aj->ai", R, t_rear)
-
-        def world(p):
-            return np.einsum("aij,a...j->a...i", R, p) + t.reshape((A,) + (1,) * (p.ndim - 2) + (3,))
-
-        joint = world(kin.segment_origin[:, k])
-        axis = np.einsum("aij,aj->ai", R, kin.segment_rotation[:, k, :, 1])
-        lever = np.einsum("aij,j->ai", R, front_com) + t - joint
-        torque = np.abs(np.einsum("ai,ai->a", axis, np.cross(lever, [0.0, 0.0, -GRAVITY * front_mass])))
-        soles = world(kin.soles[:, k:].reshape(A, -1, 3))[..., :2]               # (A, M, 2)
-        com = world(kin.com)[:, :2]
-        M = soles.shape[1]
-        # one polygon per raise angle and stance pattern; pattern 0: every foot down
-        patterns = np.unique(np.vstack([np.ones((1, M), bool), pose.stance[:, k:, :].reshape(S, M)]),
-                             axis=0)[::-1]
-        U = len(patterns)
-        margins = support_margin(np.repeat(soles, U, axis=0), np.tile(patterns, (A, 1)),
-                                 np.repeat(com, U, axis=0)).reshape(A, U)
-        standing, walking = margins[:, 0], margins[:, 1:].min(axis=1)
-        it, im, iw = int(np.argmax(torque)), int(np.argmin(standing)), int(np.argmin(walking))
+    for c, k in enumerate(ks):
+        it, im, iw = int(np.argmax(torque[c])), int(np.argmin(standing[c])), int(np.argmin(walking[c]))
         cases.append(HeadRaiseCase(
-            n_lifted=k, joint=f"body_pitch_{k}", lifted_mass=float(front_mass),
-            torque=float(torque[it]), torque_angle=float(angles[it]),
-            torque_ratio=float(torque[it]) / design.stall_torque,
-            margin=float(standing[im]), margin_angle=float(angles[im]),
-            walking_margin=float(walking[iw]), walking_margin_angle=float(angles[iw]),
-            liftable=bool(torque[it] <= design.stall_torque),
-            stable=bool(min(standing[im], walking[iw]) > margin_tolerance)))
+            n_lifted=int(k), joint=f"body_pitch_{k}", lifted_mass=float(front_mass[c]),
+            torque=float(torque[c, it]), torque_angle=float(angles[it]),
+            torque_ratio=float(torque[c, it]) / design.stall_torque,
+            margin=float(standing[c, im]), margin_angle=float(angles[im]),
+            walking_margin=float(walking[c, iw]), walking_margin_angle=float(angles[iw]),
+            liftable=bool(torque[c, it] <= design.stall_torque),
+            stable=bool(min(standing[c, im], walking[c, iw]) > margin_tolerance)))
     return HeadRaiseAnalysis(tuple(cases), design.stall_torque, angles)
 
 

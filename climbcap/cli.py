@@ -197,6 +197,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ClimbcapError as exc:
         print(f"climbcap: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:                      # e.g. piped into `head`
+        sys.stderr.close()
+        return 0
     except OSError as exc:
         print(f"climbcap: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
         return 2

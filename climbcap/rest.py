@@ -42,22 +42,32 @@ class RestPose:
     def transform(self, points: np.ndarray) -> np.ndarray:
         """World coordinates of body points ``(S, n, 3)`` or ``(S, 3)``."""
         if points.ndim == 2:
-            return np.einsum("sij,sj->si", self.rotation, points) + self.translation
-        return np.einsum("sij,snj->sni", self.rotation, points) + self.translation[:, None, :]
+            return _apply(self.rotation, points) + self.translation
+        return points @ self.rotation.transpose(0, 2, 1) + self.translation[:, None, :]
+
+
+def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (S, 3) by ``R`` (S, 3, 3)."""
+    return (R @ v[:, :, None])[:, :, 0]
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(S, 3, 3) rotations taking unit vectors ``a`` (S, 3) onto ``b`` (S, 3)."""
     v = np.cross(a, b)
-    c = np.einsum("si,si->s", a, b)
+    c = (a * b).sum(axis=1)
     vx = np.zeros((len(a), 3, 3))
     vx[:, 0, 1], vx[:, 0, 2] = -v[:, 2], v[:, 1]
     vx[:, 1, 0], vx[:, 1, 2] = v[:, 2], -v[:, 0]
     vx[:, 2, 0], vx[:, 2, 1] = -v[:, 1], v[:, 0]
-    if np.any(c <= -1.0 + 1e-12):
-        raise RestPoseError("cannot orient a shape upside down (up vector points at -z)")
-    k = 1.0 / (1.0 + c)
-    return np.eye(3)[None] + vx + np.einsum("sij,sjk->sik", vx, vx) * k[:, None, None]
+    flip = c <= -1.0 + 1e-9                      # antiparallel: half turn about a normal of a
+    k = 1.0 / np.where(flip, 1.0, 1.0 + c)
+    R = np.eye(3)[None] + vx + (vx @ vx) * k[:, None, None]
+    if flip.any():
+        for s in np.flatnonzero(flip):
+            u = np.cross(a[s], [1.0, 0.0, 0.0] if abs(a[s, 0]) < 0.9 else [0.0, 1.0, 0.0])
+            u /= np.linalg.norm(u)
+            R[s] = 2.0 * np.outer(u, u) - np.eye(3)
+    return R
 
 
 def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -79,30 +89,33 @@ def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 
 class _Settler:
-    """State of the vectorized settling walk."""
+    """State of the vectorized settling walk; points are stored (S, 3, n) for fast broadcasting."""
 
     def __init__(self, points, com, up, scale):
         S = len(points)
         self.rows = np.arange(S)
         self.tol = 1e-9 * scale
         self.R = rotation_between(up, np.broadcast_to([0.0, 0.0, 1.0], (S, 3)))
-        self.P = np.einsum("sij,snj->sni", self.R, points)
-        self.C = np.einsum("sij,sj->si", self.R, com)
+        self.P = self.R @ points.transpose(0, 2, 1)
+        self.C = _apply(self.R, com)
         self.t = np.zeros((S, 3))
-        lowest = self.P[:, :, 2].min(axis=1)
-        self.P[:, :, 2] -= lowest[:, None]
+        lowest = self.P[:, 2, :].min(axis=1)
+        self.P[:, 2, :] -= lowest[:, None]
         self.C[:, 2] -= lowest
         self.t[:, 2] = -lowest
+
+    def point(self, index):
+        """(S, 3) coordinates of support ``index[s]`` of every sample."""
+        return self.P[self.rows, :, index]
 
     def tip(self, pivot_index, direction, active):
         """Rotate active samples about the horizontal axis through ``pivot`` normal to
         ``direction`` (unit, horizontal) so the ``direction`` side goes down, until the
         next support touches. Returns that support's index (-1 where none)."""
-        rows = self.rows
-        pivot = self.P[rows, pivot_index]
-        rel = self.P - pivot[:, None, :]
-        s = np.einsum("sni,si->sn", rel[:, :, :2], direction[:, :2])
-        h = np.maximum(self.P[:, :, 2], 0.0)
+        pivot = self.point(pivot_index)
+        rel = self.P - pivot[:, :, None]
+        s = rel[:, 0, :] * direction[:, 0, None] + rel[:, 1, :] * direction[:, 1, None]
+        h = np.maximum(self.P[:, 2, :], 0.0)
         candidate = s > self.tol
         phi = np.where(candidate, np.arctan2(h, np.where(candidate, s, 1.0)), np.inf)
         phi_min = phi.min(axis=1)
@@ -110,13 +123,14 @@ class _Settler:
         touching = np.argmax(np.where(ties, s, -np.inf), axis=1)
         found = np.isfinite(phi_min) & active
         angle = np.where(found, phi_min, 0.0)
-        axis = np.cross(np.broadcast_to([0.0, 0.0, 1.0], direction.shape), direction)
+        axis = np.stack([-direction[:, 1], direction[:, 0], np.zeros(len(direction))], axis=1)
         R = _axis_rotation(axis, angle)
-        self.P = np.einsum("sij,snj->sni", R, rel) + pivot[:, None, :]
-        self.C = np.einsum("sij,sj->si", R, self.C - pivot) + pivot
-        self.R = np.einsum("sij,sjk->sik", R, self.R)
-        self.t = np.einsum("sij,sj->si", R, self.t - pivot) + pivot
-        self.P[:, :, 2] = np.where(np.abs(self.P[:, :, 2]) < self.tol, 0.0, self.P[:, :, 2])
+        self.P = R @ rel + pivot[:, :, None]
+        self.C = _apply(R, self.C - pivot) + pivot
+        self.R = R @ self.R
+        self.t = _apply(R, self.t - pivot) + pivot
+        z = self.P[:, 2, :]
+        z[np.abs(z) < self.tol] = 0.0
         return np.where(found, touching, -1)
 
 
@@ -147,9 +161,9 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
     zero = np.zeros((S, 3))
 
     # 1-2: lowest point, then tip about it toward the centre of mass
-    i1 = np.argmin(st.P[:, :, 2], axis=1)
+    i1 = np.argmin(st.P[:, 2, :], axis=1)
     d = zero.copy()
-    d[:, :2] = st.C[:, :2] - st.P[rows, i1, :2]
+    d[:, :2] = st.C[:, :2] - st.point(i1)[:, :2]
     d, active = _unit(d, st.tol)
     i2 = st.tip(i1, d, active)
     done = ~active                       # balanced on a single point
@@ -161,11 +175,11 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
         active = ~done & ~failed
         if not active.any():
             break
-        e, _ = _unit(np.concatenate([(st.P[rows, i2] - st.P[rows, i1])[:, :2], np.zeros((S, 1))], 1),
-                     st.tol)
-        r = st.C - st.P[rows, i1]
+        p1 = st.point(i1)
+        e, _ = _unit(np.concatenate([(st.point(i2) - p1)[:, :2], np.zeros((S, 1))], 1), st.tol)
+        r = st.C - p1
         r[:, 2] = 0.0
-        w = r - np.einsum("si,si->s", r, e)[:, None] * e
+        w = r - (r * e).sum(axis=1)[:, None] * e
         w, off_edge = _unit(w, st.tol)
         done |= active & ~off_edge       # centre of mass over the contact edge
         active &= off_edge
@@ -174,7 +188,7 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
         active &= i3 >= 0
         i3 = np.where(i3 < 0, i1, i3)
         # barycentric coordinates of the CoM in triangle (i1, i2, i3)
-        a, b, c = st.P[rows, i1, :2], st.P[rows, i2, :2], st.P[rows, i3, :2]
+        a, b, c = st.point(i1)[:, :2], st.point(i2)[:, :2], st.point(i3)[:, :2]
         v0, v1, v2 = b - a, c - a, st.C[:, :2] - a
         den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
         den = np.where(np.abs(den) < st.tol**2, np.nan, den)
@@ -196,4 +210,4 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
         bad = np.flatnonzero(failed | ~done)
         raise RestPoseError(f"no resting facet holds the centre of mass for sample(s) "
                             f"{bad.tolist()}: the robot would fall over")
-    return RestPose(st.R, st.t, st.P[:, :, 2].copy(), st.C.copy())
+    return RestPose(st.R, st.t, st.P[:, 2, :].copy(), st.C.copy())

@@ -50,22 +50,21 @@ def sample_kinematics(robot: RobotModel, q: np.ndarray) -> KinematicSamples:
     seg_ids = robot.segment_joint.tolist()
     lift_ids = robot.joint_lift.reshape(-1).tolist()
     ids = seg_ids + lift_ids
-    H = np.empty((S, len(ids), 4, 4))
-    com = np.empty((S, 3))
+    placements, coms = [], []
     oMi = data.oMi
-    for s in range(S):
-        pin.centerOfMass(model, data, q[s], False)
-        com[s] = data.com[0]
-        Hs = H[s]
-        for k, j in enumerate(ids):
-            Hs[k] = oMi[j].homogeneous
+    for qs in q:
+        pin.centerOfMass(model, data, qs, False)
+        coms.append(data.com[0].copy())      # data.com[0] is a view into data
+        placements.append([oMi[j].homogeneous for j in ids])
+    H = np.array(placements)
+    com = np.array(coms)
     seg = H[:, :N]
     lift = H[:, N:].reshape(S, N, 2, 4, 4)
     R_seg, t_seg = seg[..., :3, :3], seg[..., :3, 3]
     R_lift, t_lift = lift[..., :3, :3], lift[..., :3, 3]
-    soles = np.einsum("snkij,nkj->snki", R_lift, robot.sole_offset) + t_lift
-    hooks = np.einsum("skij,kj->ski", R_lift[:, 0], robot.hook_offset) + t_lift[:, 0]
-    belly = np.einsum("snij,ncj->snci", R_seg, robot.belly_offset) + t_seg[:, :, None, :]
+    soles = (R_lift @ robot.sole_offset[..., None])[..., 0] + t_lift
+    hooks = (R_lift[:, 0] @ robot.hook_offset[..., None])[..., 0] + t_lift[:, 0]
+    belly = robot.belly_offset @ R_seg.transpose(0, 1, 3, 2) + t_seg[:, :, None, :]
     if N > 1:
         head_joint = t_seg[:, 1]
         head_axis = R_seg[:, 1, :, 1]           # body_pitch_1 axis is +y of segment 2

@@ -35,8 +35,8 @@ def _pairs(K: int) -> np.ndarray:
 
 def _segment_distance(p, a, b):
     ab = b - a
-    denom = np.einsum("...i,...i->...", ab, ab)
-    t = np.clip(np.einsum("...i,...i->...", p - a, ab) / np.where(denom > 0, denom, 1.0), 0.0, 1.0)
+    denom = (ab * ab).sum(axis=-1)
+    t = np.clip(((p - a) * ab).sum(axis=-1) / np.where(denom > 0, denom, 1.0), 0.0, 1.0)
     closest = a + t[..., None] * ab
     return np.linalg.norm(p - closest, axis=-1)
 
@@ -68,18 +68,19 @@ def support_margin(points: np.ndarray, mask: np.ndarray, com: np.ndarray, *,
     length = np.hypot(nx, ny)
     pair_ok = valid[:, I] & valid[:, J] & (length > tolerance)
     inv = 1.0 / np.where(pair_ok, length, 1.0)
-    side = (nx[..., None] * (px[:, None, :] - ax[..., None])
-            + ny[..., None] * (py[:, None, :] - ay[..., None])) * inv[..., None]   # (S, P, K)
-    side[~np.broadcast_to(valid[:, None, :], side.shape)] = 0.0
+    normal = np.stack([nx * inv, ny * inv], axis=-1)                              # (S, P, 2)
+    side = normal @ pts.transpose(0, 2, 1) - (normal[..., 0] * ax + normal[..., 1] * ay)[..., None]
+    side = np.where(valid[:, None, :], side, 0.0)                                  # (S, P, K)
     left = (side >= -tolerance).all(axis=2)
     right = (side <= tolerance).all(axis=2)
     hull = pair_ok & (left | right)
     flat = left & right                                           # every contact on this line
-    orient = np.where(left, inv, -inv)
-    com_side = orient * (nx * (com[:, None, 0] - ax) + ny * (com[:, None, 1] - ay))
+    orient = np.where(left, 1.0, -1.0)
+    com_side = orient * (normal[..., 0] * (com[:, None, 0] - ax) + normal[..., 1] * (com[:, None, 1] - ay))
     inside = ((com_side >= 0.0) | ~hull).all(axis=1) & (hull & ~flat).any(axis=1) & (count >= 3)
     line = np.where(hull, com_side, np.inf).min(axis=1)
-    margin = np.where(inside, line, margin)
+    inside &= line > tolerance             # on (or within tolerance of) the boundary: measure
+    margin = np.where(inside, line, margin)  # the distance to the edges instead
     outside = ~inside & (count >= 2)
     if outside.any():
         o = np.flatnonzero(outside)
