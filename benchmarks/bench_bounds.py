@@ -30,7 +30,7 @@ from climbcap.model import build_model
 from climbcap.presets import preset
 
 
-def _configurations(robot, samples: int = 48, raise_angles: int = 7) -> np.ndarray:
+def _configurations(robot, samples: int = 24, raise_angles: int = 3) -> np.ndarray:
     pose = gait_pose(PAPER_GAIT, robot.n_segments, phase_grid(samples))
     q = [robot.configurations(pose)]
     for k in (1, 2):

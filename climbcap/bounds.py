@@ -129,12 +129,14 @@ class HeadRaiseCase:
     lifted_mass: float
     """Mass ahead of the joint, kg."""
     torque: float
-    """Largest gravity torque about the joint over the raise angles, N m."""
+    """Largest gravity torque about the joint while it raises the part from 0 to the top
+    angle (exact, not sampled), N m."""
     torque_angle: float
     torque_ratio: float
     """torque / stall torque."""
     margin: float
-    """Smallest stability margin over the raise angles with every remaining foot down, m."""
+    """Smallest stability margin over the sampled raise angles with every remaining foot
+    down, m."""
     margin_angle: float
     walking_margin: float
     """Smallest margin over raise angles and gait phases with only the stance feet down, m."""
@@ -196,13 +198,9 @@ def _rest_cycle(robot: RobotModel, gait: GaitParameters, samples: int, head_pitc
 
 def _nominal_lengths(robot: RobotModel) -> tuple[float, float]:
     """(L_c, L) at the nominal pose."""
-    model, data = robot.model, robot.data
-    q = robot.neutral()
-    pin.centerOfMass(model, data, q, True)     # subtree CoMs: data.com[j] in joint j's frame
-    behind = int(robot.joint_yaw[0])
-    total, c_all = data.mass[0], data.com[0]
-    m_behind, c_behind = data.mass[behind], data.oMi[behind].act(data.com[behind])
-    c_front = (total * c_all - m_behind * c_behind) / (total - m_behind)
+    data = robot.data
+    _, fronts = _front_masses(robot, np.array([1]))     # leaves the nominal pose in data
+    c_front = fronts[0]
     head = data.oMi[int(robot.joint_pitch[0])]
     axis = head.rotation[:, 1]                       # body_pitch_1 turns about +y
     L_c = _axis_distance(c_front[None] - head.translation[None], axis[None])[0]
@@ -234,21 +232,52 @@ def _bounds(robot: RobotModel, pose, kin: KinematicSamples, rest: RestPose, mu: 
         binding="b1" if b1 <= b2 else "b2", pivot="leg" if L_h >= L_c else "belly")
 
 
-def _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance) -> GaitStability:
+class _MarginBatch:
+    """Support-polygon problems collected from several analyses and solved in one call."""
+
+    def __init__(self):
+        self._items: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._margins: list[np.ndarray] = []
+
+    def add(self, points: np.ndarray, mask: np.ndarray, com: np.ndarray) -> int:
+        self._items.append((points, mask, com))
+        return len(self._items) - 1
+
+    def solve(self) -> "_MarginBatch":
+        n = max(p.shape[1] for p, _, _ in self._items)
+        sizes = [len(c) for _, _, c in self._items]
+        points = np.zeros((sum(sizes), n, 2))
+        mask = np.zeros((sum(sizes), n), bool)
+        start = 0
+        for (p, m, _), size in zip(self._items, sizes):       # pad with masked-out points
+            points[start:start + size, :p.shape[1]] = p
+            mask[start:start + size, :m.shape[1]] = m
+            start += size
+        margins = support_margin(points, mask, np.concatenate([c for _, _, c in self._items]))
+        self._margins = np.split(margins, np.cumsum(sizes)[:-1])
+        return self
+
+    def __getitem__(self, ticket: int) -> np.ndarray:
+        return self._margins[ticket]
+
+
+def _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance, batch: _MarginBatch):
+    """Queue the gait-cycle support polygons on ``batch``; returns the finishing step."""
     S = len(pose)
     heights = rest.heights
     stance = np.zeros(heights.shape, bool)
-    n_feet = 2 * robot.n_segments
-    stance[:, :n_feet] = pose.stance.reshape(S, -1)
-    on_ground = heights <= 1e-6
-    support = on_ground | (stance & (heights <= stance_gap_tolerance))
+    stance[:, :2 * robot.n_segments] = pose.stance.reshape(S, -1)
+    support = (heights <= 1e-6) | (stance & (heights <= stance_gap_tolerance))
     world = rest.transform(kin.supports())
-    margin = support_margin(world[..., :2], support, rest.com[:, :2])
-    gap = np.where(stance, heights, 0.0).max(axis=1)
-    return GaitStability(phase=pose.phase, margin=margin, contacts=support.sum(axis=1),
-                         stance_gap=gap, head_joint_height=rest.transform(kin.head_joint)[:, 2],
-                         stance_gap_tolerance=stance_gap_tolerance,
-                         margin_tolerance=margin_tolerance)
+    ticket = batch.add(world[..., :2], support, rest.com[:, :2])
+
+    def finish() -> GaitStability:
+        return GaitStability(phase=pose.phase, margin=batch[ticket], contacts=support.sum(axis=1),
+                             stance_gap=np.where(stance, heights, 0.0).max(axis=1),
+                             head_joint_height=rest.transform(kin.head_joint)[:, 2],
+                             stance_gap_tolerance=stance_gap_tolerance,
+                             margin_tolerance=margin_tolerance)
+    return finish
 
 
 def _front_masses(robot: RobotModel, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -268,13 +297,14 @@ def _front_masses(robot: RobotModel, ks: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: float,
-                max_lifted: int = 2) -> HeadRaiseAnalysis:
+                batch: _MarginBatch, max_lifted: int = 2):
     """Lift segments 1..k (k = 1, 2) with body pitch joint k while the rest stands level.
 
     Torque: gravity torque of everything ahead of joint k about its axis. Margins: of the
     whole robot's centre of mass over the feet of the segments left on the ground, all of
     them (standing) and, over the gait cycle, only those in stance (walking). Every case
-    and angle is evaluated in one batch (rows: case-major, then angle).
+    and angle is evaluated in one batch (rows: case-major, then angle); the polygons are
+    queued on ``batch`` and the returned step builds the result once it is solved.
     """
     design, N, S, A = robot.design, robot.n_segments, len(pose), len(angles)
     ks = np.arange(1, min(max_lifted, N - 1) + 1)
@@ -283,7 +313,7 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     q = np.repeat(robot.neutral()[None], K * A, axis=0)
     for c, k in enumerate(ks):
         q[c * A:(c + 1) * A, robot.q_pitch[k - 1]] = angles
-    kin = sample_kinematics(robot, q)
+    kin = sample_kinematics(robot, q, belly=False)
     rows = np.arange(K * A)
     rear = np.repeat(ks, A)                   # segment index (0-based) of the first one left down
     # world frame: that segment at its nominal placement (angle 0 is the nominal pose)
@@ -294,37 +324,60 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     t = t0 - (R @ t_rear[:, :, None])[:, :, 0]
     joint = (R @ t_rear[:, :, None])[:, :, 0] + t
     axis = (R @ kin.segment_rotation[rows, rear, :, 1:2])[:, :, 0]
-    weight = np.zeros((K * A, 3))
-    weight[:, 2] = -GRAVITY * np.repeat(front_mass, A)
-    lever = (R @ np.repeat(front_com, A, axis=0)[:, :, None])[:, :, 0] + t - joint
-    torque = np.abs((axis * np.cross(lever, weight)).sum(axis=1)).reshape(K, A)
+    lever = ((R @ np.repeat(front_com, A, axis=0)[:, :, None])[:, :, 0] + t - joint).reshape(K, A, 3)
+    torque, torque_angle = _max_gravity_torque(lever[:, 0], axis.reshape(K, A, 3)[:, 0],
+                                               GRAVITY * front_mass, angles[-1])
     soles = (kin.soles.reshape(K * A, 2 * N, 3) @ R.transpose(0, 2, 1) + t[:, None, :])[..., :2]
     com = ((R @ kin.com[:, :, None])[:, :, 0] + t)[:, :2]
     # one polygon per (case, angle, stance pattern); pattern 0: every foot down
-    patterns = np.unique(np.vstack([np.ones((1, 2 * N), bool), pose.stance.reshape(S, 2 * N)]),
-                         axis=0)[::-1]
+    stance = np.vstack([np.ones((1, 2 * N), bool), pose.stance.reshape(S, 2 * N)])
+    codes = stance @ (1 << np.arange(2 * N, dtype=np.int64))         # one integer per pattern
+    patterns = stance[np.sort(np.unique(codes, return_index=True)[1])]  # all-down stays first
     U = len(patterns)
     grounded = np.repeat(np.arange(N), 2)[None, :] >= rear[:, None]          # (K*A, 2N)
     mask = patterns[None, :, :] & grounded[:, None, :]
-    margins = support_margin(np.repeat(soles, U, axis=0), mask.reshape(-1, 2 * N),
-                             np.repeat(com, U, axis=0)).reshape(K, A, U)
+    ticket = batch.add(np.repeat(soles, U, axis=0), mask.reshape(-1, 2 * N), np.repeat(com, U, axis=0))
+    return lambda: _head_raise_result(design, ks, angles, front_mass, torque, torque_angle,
+                                      batch[ticket].reshape(K, A, U), margin_tolerance)
+
+
+def _max_gravity_torque(lever: np.ndarray, axis: np.ndarray, weight: np.ndarray, top: float):
+    """Largest gravity torque (N m) and its angle (rad) while a rigid part rotates by
+    ``0 .. top`` about a horizontal ``axis`` (K, 3), raising it; ``lever`` (K, 3) runs from
+    the axis to the part's CoM at angle 0, ``weight`` (K,) in N. The torque is
+    ``weight * |horizontal lever|`` and the horizontal lever is ``u cos(a) - z sin(a)``
+    (u: horizontal component normal to the axis, z: height), so its largest magnitude
+    is at an end of the range or, inside it, at ``a = atan2(-z, u)`` (mod pi)."""
+    forward = np.stack([axis[:, 1], -axis[:, 0], np.zeros(len(axis))], axis=1)  # axis x z
+    forward /= np.linalg.norm(forward, axis=1, keepdims=True)
+    u, z = (lever * forward).sum(axis=1), lever[:, 2]
+    critical = np.mod(np.arctan2(-z, u), np.pi)
+    candidates = np.stack([np.zeros_like(u), np.full_like(u, top), np.minimum(critical, top)], axis=1)
+    arm = np.abs(u[:, None] * np.cos(candidates) - z[:, None] * np.sin(candidates))
+    best = np.argmax(arm, axis=1)
+    rows = np.arange(len(u))
+    return weight * arm[rows, best], candidates[rows, best]
+
+
+def _head_raise_result(design, ks, angles, front_mass, torque, torque_angle, margins,
+                       margin_tolerance):
     standing, walking = margins[:, :, 0], margins[:, :, 1:].min(axis=2)
     cases = []
     for c, k in enumerate(ks):
-        it, im, iw = int(np.argmax(torque[c])), int(np.argmin(standing[c])), int(np.argmin(walking[c]))
+        im, iw = int(np.argmin(standing[c])), int(np.argmin(walking[c]))
         cases.append(HeadRaiseCase(
             n_lifted=int(k), joint=f"body_pitch_{k}", lifted_mass=float(front_mass[c]),
-            torque=float(torque[c, it]), torque_angle=float(angles[it]),
-            torque_ratio=float(torque[c, it]) / design.stall_torque,
+            torque=float(torque[c]), torque_angle=float(torque_angle[c]),
+            torque_ratio=float(torque[c]) / design.stall_torque,
             margin=float(standing[c, im]), margin_angle=float(angles[im]),
             walking_margin=float(walking[c, iw]), walking_margin_angle=float(angles[iw]),
-            liftable=bool(torque[c, it] <= design.stall_torque),
+            liftable=bool(torque[c] <= design.stall_torque),
             stable=bool(min(standing[c, im], walking[c, iw]) > margin_tolerance)))
     return HeadRaiseAnalysis(tuple(cases), design.stall_torque, angles)
 
 
 def climbing_bounds(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float | None = None,
-                    samples: int = 48, head_pitch: float | None = 0.0) -> ClimbingBounds:
+                    samples: int = 24, head_pitch: float | None = 0.0) -> ClimbingBounds:
     """The paper's bounds for ``design`` walking with ``gait`` (``mu`` overrides the design's).
 
     ``head_pitch`` (rad): the angle the head joint holds while every other joint follows
@@ -342,25 +395,25 @@ def _check_mu(mu) -> float:
 
 
 def analyze(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float | None = None,
-            samples: int = 48, stance_gap_tolerance: float = 0.05, margin_tolerance: float = 1e-3,
-            raise_angles: int = 7, head_pitch: float | None = 0.0) -> ClimbingReport:
+            samples: int = 24, stance_gap_tolerance: float = 0.05, margin_tolerance: float = 1e-3,
+            raise_angles: int = 3, head_pitch: float | None = 0.0) -> ClimbingReport:
     """Full report: bounds, stability over the gait cycle and the head-raise analysis.
 
-    ``stance_gap_tolerance`` (m): a stance foot the rigid rest leaves at most this far above
-    the ground still supports (see :class:`GaitStability`); ``margin_tolerance`` (m): a margin must exceed it to count
-    as stable; ``raise_angles``: head-raise angles sampled in [0, min(pi/2, upper limit)];
+    ``stance_gap_tolerance`` (m): a stance foot the rigid rest leaves at most this far
+    above the ground still supports (see :class:`GaitStability`); ``margin_tolerance``
+    (m): a margin must exceed it to count as stable; ``raise_angles``: head-raise angles sampled in [0, min(pi/2, upper limit)];
     ``head_pitch``: as in :func:`climbing_bounds`.
     """
     robot = model_for(design)
     mu = design.mu if mu is None else _check_mu(mu)
     pose, kin, rest = _rest_cycle(robot, gait, samples, head_pitch)
     top = min(math.pi / 2, design.limits.body_pitch[1])
-    return ClimbingReport(
-        design=design, gait=gait,
-        bounds=_bounds(robot, pose, kin, rest, mu),
-        stability=_stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance),
-        head_raise=_head_raise(robot, pose, np.linspace(0.0, top, raise_angles), margin_tolerance),
-        versions=_versions())
+    batch = _MarginBatch()
+    stability = _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance, batch)
+    head_raise = _head_raise(robot, pose, np.linspace(0.0, top, raise_angles), margin_tolerance, batch)
+    batch.solve()
+    return ClimbingReport(design=design, gait=gait, bounds=_bounds(robot, pose, kin, rest, mu),
+                          stability=stability(), head_raise=head_raise(), versions=_versions())
 
 
 def _versions() -> dict:

@@ -104,10 +104,16 @@ def _cmd_design_validate(args) -> int:
 
 
 def _cmd_design_show(args) -> int:
+    import dataclasses
+
     import tomli_w
+
     from .design_io import design_to_dict
+    from .gait import PAPER_GAIT
     design, gait = _load(args.file)
     data = design_to_dict(design)
+    if args.file is not None and gait is not PAPER_GAIT:
+        data["gait"] = dataclasses.asdict(gait)
     if args.json:
         print(json.dumps(data, indent=2))
     else:
@@ -161,8 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "body servo can lift one or two segments.")
     p.add_argument("design", nargs="?", help=_DESIGN_HELP)
     p.add_argument("--mu", type=_mu, help="foot/ground friction coefficient (default: the design's)")
-    p.add_argument("--samples", type=_samples, default=48,
-                   help="gait phases sampled per cycle (default 48)")
+    p.add_argument("--samples", type=_samples, default=24,
+                   help="gait phases sampled per cycle (default 24, every 15 deg)")
     p.add_argument("--json", action="store_true", help="machine-readable output in SI units")
     p.set_defaults(func=_cmd_bounds)
 
@@ -171,9 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     v = dsub.add_parser("validate", help="check a design file and build its model",
                         description="Exit 0 and a one-line summary when FILE is a valid design; "
                                     "exit 2 and the offending field otherwise.")
-    v.add_argument("file", help="design file (TOML)")
+    v.add_argument("file", help="design file (TOML) or built-in preset name")
     v.set_defaults(func=_cmd_design_validate)
-    s = dsub.add_parser("show", help="print a design (every field) as TOML",
+    s = dsub.add_parser("show", help="print a design (every field, and its [gait]) as TOML",
                         description="Print every field of a design, e.g. to start a new design "
                                     "file from the paper's robot: climbcap design show > mine.toml")
     s.add_argument("file", nargs="?", help=_DESIGN_HELP)

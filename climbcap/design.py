@@ -26,6 +26,7 @@ from .errors import DesignError
 
 __all__ = [
     "PAPER_ANTENNA_AMPLITUDE",
+    "MAX_SEGMENTS",
     "BodyGeometry",
     "HeadGeometry",
     "LegGeometry",
@@ -38,6 +39,11 @@ __all__ = [
 #: Antenna probing amplitude A_a of the paper (5 pi / 18 rad). A valid design's
 #: antenna must reach the ground on flat terrain at this amplitude (section IV-B1).
 PAPER_ANTENNA_AMPLITUDE = 5.0 * math.pi / 18.0
+
+
+#: Largest number of segments climbcap models (80 legs); the support-polygon margin's cost
+#: grows with the cube of the number of contacts.
+MAX_SEGMENTS = 40
 
 
 # ---------------------------------------------------------------- validation helpers
@@ -249,8 +255,8 @@ class RobotDesign:
         if not isinstance(self.name, str) or not self.name:
             raise DesignError("name", f"must be a non-empty string, got {self.name!r}", self.name)
         n = self.n_segments
-        if isinstance(n, bool) or not isinstance(n, int) or n < 2:
-            raise DesignError("n_segments", f"must be an integer >= 2, got {n!r}", n)
+        if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= MAX_SEGMENTS:
+            raise DesignError("n_segments", f"must be an integer from 2 to {MAX_SEGMENTS}, got {n!r}", n)
         for name, kind in (("body", BodyGeometry), ("head", HeadGeometry), ("legs", LegGeometry),
                            ("antenna", AntennaGeometry), ("masses", MassDistribution),
                            ("limits", JointLimits)):

@@ -52,26 +52,32 @@ def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(S, 3, 3) rotations taking unit vectors ``a`` (S, 3) onto ``b`` (S, 3)."""
-    v = np.cross(a, b)
-    c = (a * b).sum(axis=1)
-    vx = np.zeros((len(a), 3, 3))
-    vx[:, 0, 1], vx[:, 0, 2] = -v[:, 2], v[:, 1]
-    vx[:, 1, 0], vx[:, 1, 2] = v[:, 2], -v[:, 0]
-    vx[:, 2, 0], vx[:, 2, 1] = -v[:, 1], v[:, 0]
-    flip = c <= -1.0 + 1e-9                      # antiparallel: half turn about a normal of a
-    k = 1.0 / np.where(flip, 1.0, 1.0 + c)
-    R = np.eye(3)[None] + vx + (vx @ vx) * k[:, None, None]
-    if flip.any():
-        for s in np.flatnonzero(flip):
-            u = np.cross(a[s], [1.0, 0.0, 0.0] if abs(a[s, 0]) < 0.9 else [0.0, 1.0, 0.0])
-            u /= np.linalg.norm(u)
-            R[s] = 2.0 * np.outer(u, u) - np.eye(3)
-    return R
+    """(S, 3, 3) rotations taking unit vectors ``a`` (S, 3) onto ``b`` (S, 3): about
+    ``a x b`` by ``atan2(|a x b|, a . b)``, a half turn about a normal of ``a`` when the
+    two are antiparallel. Orthonormal to rounding for every input (the closed form
+    ``I + [v]x + [v]x^2 / (1 + a.b)`` is used only while every ``a.b > 0``)."""
+    v = np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                  a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+    cos = (a * b).sum(axis=1)
+    if np.all(cos > 0.0):                 # well-conditioned: I + [v]x + [v]x^2 / (1 + cos)
+        vx = np.zeros((len(a), 3, 3))
+        vx[:, 0, 1], vx[:, 0, 2], vx[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+        vx[:, 1, 0], vx[:, 2, 0], vx[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+        return np.eye(3) + vx + (vx @ vx) / (1.0 + cos)[:, None, None]
+    sin = np.sqrt((v * v).sum(axis=1))
+    angle = np.arctan2(sin, cos)
+    axis = v / np.where(sin > 0.0, sin, 1.0)[:, None]
+    degenerate = sin < 1e-15
+    if degenerate.any():                  # parallel (angle 0) or antiparallel (angle pi)
+        helper = np.where(np.abs(a[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        normal = np.cross(a, helper)
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        axis = np.where(degenerate[:, None], normal, axis)
+    return _axis_rotation(axis, angle)
 
 
 def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(S, 3, 3) Rodrigues rotations about horizontal unit axes (S, 3) by ``angle`` (S,)."""
+    """(S, 3, 3) Rodrigues rotations about unit axes (S, 3) by ``angle`` (S,)."""
     x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
     c, s = np.cos(angle), np.sin(angle)
     C = 1.0 - c
@@ -89,11 +95,13 @@ def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 
 class _Settler:
-    """State of the vectorized settling walk; points are stored (S, 3, n) for fast broadcasting."""
+    """State of the vectorized settling walk; points are stored (S, 3, n) for fast broadcasting.
+
+    Methods act on a subset ``rows`` of the samples: the walk ends at different steps.
+    """
 
     def __init__(self, points, com, up, scale):
         S = len(points)
-        self.rows = np.arange(S)
         self.tol = 1e-9 * scale
         self.R = rotation_between(up, np.broadcast_to([0.0, 0.0, 1.0], (S, 3)))
         self.P = self.R @ points.transpose(0, 2, 1)
@@ -104,40 +112,49 @@ class _Settler:
         self.C[:, 2] -= lowest
         self.t[:, 2] = -lowest
 
-    def point(self, index):
-        """(S, 3) coordinates of support ``index[s]`` of every sample."""
-        return self.P[self.rows, :, index]
+    def point(self, rows, index):
+        """(len(rows), 3) coordinates of support ``index[k]`` of sample ``rows[k]``."""
+        return self.P[rows, :, index]
 
-    def tip(self, pivot_index, direction, active):
-        """Rotate active samples about the horizontal axis through ``pivot`` normal to
-        ``direction`` (unit, horizontal) so the ``direction`` side goes down, until the
-        next support touches. Returns that support's index (-1 where none)."""
-        pivot = self.point(pivot_index)
-        rel = self.P - pivot[:, :, None]
+    def tip(self, rows, pivot_index, direction):
+        """Rotate samples ``rows`` about the horizontal axis through their pivot support,
+        normal to ``direction`` (unit, horizontal), so the ``direction`` side goes down,
+        until the next support touches. Returns that support's index (-1 where none)."""
+        P = self.P[rows]
+        pivot = P[np.arange(len(rows)), :, pivot_index]
+        rel = P - pivot[:, :, None]
         s = rel[:, 0, :] * direction[:, 0, None] + rel[:, 1, :] * direction[:, 1, None]
-        h = np.maximum(self.P[:, 2, :], 0.0)
+        h = np.maximum(P[:, 2, :], 0.0)
         candidate = s > self.tol
         phi = np.where(candidate, np.arctan2(h, np.where(candidate, s, 1.0)), np.inf)
         phi_min = phi.min(axis=1)
         ties = candidate & (phi <= phi_min[:, None] + 1e-9)
         touching = np.argmax(np.where(ties, s, -np.inf), axis=1)
-        found = np.isfinite(phi_min) & active
+        # a support must come down within a quarter turn; beyond it the shape flips over
+        found = np.isfinite(phi_min) & (phi_min < 0.5 * np.pi)
         angle = np.where(found, phi_min, 0.0)
         axis = np.stack([-direction[:, 1], direction[:, 0], np.zeros(len(direction))], axis=1)
         R = _axis_rotation(axis, angle)
-        self.P = R @ rel + pivot[:, :, None]
-        self.C = _apply(R, self.C - pivot) + pivot
-        self.R = R @ self.R
-        self.t = _apply(R, self.t - pivot) + pivot
-        z = self.P[:, 2, :]
+        P = R @ rel + pivot[:, :, None]
+        z = P[:, 2, :]
         z[np.abs(z) < self.tol] = 0.0
+        self.P[rows] = P
+        self.C[rows] = _apply(R, self.C[rows] - pivot) + pivot
+        self.R[rows] = R @ self.R[rows]
+        self.t[rows] = _apply(R, self.t[rows] - pivot) + pivot
         return np.where(found, touching, -1)
 
 
 def _unit(v, tol):
-    n = np.linalg.norm(v, axis=-1)
+    n = np.sqrt((v * v).sum(axis=-1))
     ok = n > tol
     return np.where(ok[:, None], v / np.where(ok, n, 1.0)[:, None], 0.0), ok
+
+
+def _horizontal(v):
+    out = np.zeros((len(v), 3))
+    out[:, :2] = v[:, :2]
+    return out
 
 
 def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
@@ -156,56 +173,55 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
         raise RestPoseError("non-finite support points or centre of mass")
     scale = float(np.ptp(points.reshape(-1, 3), axis=0).max()) or 1.0
     st = _Settler(points, com, up, scale)
-    rows = st.rows
     S = len(points)
-    zero = np.zeros((S, 3))
+    done = np.zeros(S, bool)
+    failed = np.zeros(S, bool)
 
     # 1-2: lowest point, then tip about it toward the centre of mass
+    rows = np.arange(S)
     i1 = np.argmin(st.P[:, 2, :], axis=1)
-    d = zero.copy()
-    d[:, :2] = st.C[:, :2] - st.point(i1)[:, :2]
-    d, active = _unit(d, st.tol)
-    i2 = st.tip(i1, d, active)
-    done = ~active                       # balanced on a single point
-    failed = active & (i2 < 0)
-    i2 = np.where(i2 < 0, i1, i2)
+    d, moving = _unit(_horizontal(st.C - st.point(rows, i1)), st.tol)
+    done[~moving] = True                 # balanced on a single point
+    rows = rows[moving]
+    i2 = i1.copy()
+    touched = st.tip(rows, i1[rows], d[moving])
+    failed[rows[touched < 0]] = True
+    i2[rows] = np.where(touched < 0, i1[rows], touched)
+    rows = rows[touched >= 0]
 
     # 3-4: tip about edges until the centre of mass is over a contact triangle
     for _ in range(max_iterations):
-        active = ~done & ~failed
-        if not active.any():
+        if not len(rows):
             break
-        p1 = st.point(i1)
-        e, _ = _unit(np.concatenate([(st.point(i2) - p1)[:, :2], np.zeros((S, 1))], 1), st.tol)
-        r = st.C - p1
-        r[:, 2] = 0.0
-        w = r - (r * e).sum(axis=1)[:, None] * e
-        w, off_edge = _unit(w, st.tol)
-        done |= active & ~off_edge       # centre of mass over the contact edge
-        active &= off_edge
-        i3 = st.tip(i1, w, active)
-        failed |= active & (i3 < 0)
-        active &= i3 >= 0
-        i3 = np.where(i3 < 0, i1, i3)
-        # barycentric coordinates of the CoM in triangle (i1, i2, i3)
-        a, b, c = st.point(i1)[:, :2], st.point(i2)[:, :2], st.point(i3)[:, :2]
-        v0, v1, v2 = b - a, c - a, st.C[:, :2] - a
+        a1, a2 = i1[rows], i2[rows]
+        p1 = st.point(rows, a1)
+        e, _ = _unit(_horizontal(st.point(rows, a2) - p1), st.tol)
+        r = _horizontal(st.C[rows] - p1)
+        w, off_edge = _unit(r - (r * e).sum(axis=1)[:, None] * e, st.tol)
+        done[rows[~off_edge]] = True     # centre of mass over the contact edge
+        rows, a1, a2, w = rows[off_edge], a1[off_edge], a2[off_edge], w[off_edge]
+        a3 = st.tip(rows, a1, w)
+        failed[rows[a3 < 0]] = True
+        ok = a3 >= 0
+        rows, a1, a2, a3 = rows[ok], a1[ok], a2[ok], a3[ok]
+        # barycentric coordinates of the CoM in triangle (a1, a2, a3)
+        a, b, c = st.point(rows, a1)[:, :2], st.point(rows, a2)[:, :2], st.point(rows, a3)[:, :2]
+        v0, v1, v2 = b - a, c - a, st.C[rows, :2] - a
         den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
         den = np.where(np.abs(den) < st.tol**2, np.nan, den)
         l2 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
         l3 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
         lam = np.stack([1.0 - l2 - l3, l2, l3], axis=1)
-        lam = np.where(np.isnan(lam), 0.0, lam)
+        lam[np.isnan(lam)] = 0.0
         inside = np.all(lam >= -1e-9, axis=1)
-        done |= active & inside
+        done[rows[inside]] = True
         # drop the vertex opposite the edge the CoM lies beyond
         drop = np.argmin(lam, axis=1)
-        tri = np.stack([i1, i2, i3], axis=1)
-        keep_a = np.where(drop == 0, tri[:, 1], tri[:, 0])
-        keep_b = np.where(drop == 2, tri[:, 1], tri[:, 2])
-        move = active & ~inside
-        i1 = np.where(move, keep_a, i1)
-        i2 = np.where(move, keep_b, i2)
+        move = ~inside
+        i1[rows[move]] = np.where(drop == 0, a2, a1)[move]
+        i2[rows[move]] = np.where(drop == 2, a2, a3)[move]
+        rows = rows[move]
+    failed |= st.C[:, 2] < -st.tol             # the centre of mass went through the ground
     if failed.any() or not done.all():
         bad = np.flatnonzero(failed | ~done)
         raise RestPoseError(f"no resting facet holds the centre of mass for sample(s) "

@@ -42,8 +42,9 @@ class KinematicSamples:
         return np.concatenate([self.soles.reshape(S, -1, 3), self.belly.reshape(S, -1, 3)], axis=1)
 
 
-def sample_kinematics(robot: RobotModel, q: np.ndarray) -> KinematicSamples:
-    """Forward kinematics of ``robot`` at configurations ``q`` (S, nq)."""
+def sample_kinematics(robot: RobotModel, q: np.ndarray, *, belly: bool = True) -> KinematicSamples:
+    """Forward kinematics of ``robot`` at configurations ``q`` (S, nq); ``belly=False``
+    skips the belly corners (left as an empty array)."""
     model, data = robot.model, robot.data
     q = np.atleast_2d(q)
     S, N = len(q), robot.n_segments
@@ -64,10 +65,11 @@ def sample_kinematics(robot: RobotModel, q: np.ndarray) -> KinematicSamples:
     R_lift, t_lift = lift[..., :3, :3], lift[..., :3, 3]
     soles = (R_lift @ robot.sole_offset[..., None])[..., 0] + t_lift
     hooks = (R_lift[:, 0] @ robot.hook_offset[..., None])[..., 0] + t_lift[:, 0]
-    belly = robot.belly_offset @ R_seg.transpose(0, 1, 3, 2) + t_seg[:, :, None, :]
+    corners = (robot.belly_offset @ R_seg.transpose(0, 1, 3, 2) + t_seg[:, :, None, :] if belly
+               else np.zeros((S, N, 0, 3)))
     if N > 1:
         head_joint = t_seg[:, 1]
         head_axis = R_seg[:, 1, :, 1]           # body_pitch_1 axis is +y of segment 2
     else:  # pragma: no cover - designs have >= 2 segments
         head_joint, head_axis = np.zeros((S, 3)), np.tile([0.0, 1.0, 0.0], (S, 1))
-    return KinematicSamples(soles, belly, hooks, com, head_joint, head_axis, R_seg, t_seg)
+    return KinematicSamples(soles, corners, hooks, com, head_joint, head_axis, R_seg, t_seg)

@@ -53,6 +53,8 @@ def support_margin(points: np.ndarray, mask: np.ndarray, com: np.ndarray, *,
     com = np.asarray(com, float)[..., :2]
     mask = np.asarray(mask, bool)
     S = len(points)
+    if points.shape[1] == 0:
+        return np.full(S, -np.inf)
     pts, valid, count = _compact(points, mask)
     K = pts.shape[1]
     margin = np.full(S, -np.inf)
@@ -81,7 +83,10 @@ def support_margin(points: np.ndarray, mask: np.ndarray, com: np.ndarray, *,
     line = np.where(hull, com_side, np.inf).min(axis=1)
     inside &= line > tolerance             # on (or within tolerance of) the boundary: measure
     margin = np.where(inside, line, margin)  # the distance to the edges instead
-    outside = ~inside & (count >= 2)
+    point_like = (count >= 2) & ~hull.any(axis=1)   # every contact at one point
+    if point_like.any():
+        margin[point_like] = -np.linalg.norm(com[point_like] - pts[point_like, 0], axis=1)
+    outside = ~inside & (count >= 2) & ~point_like
     if outside.any():
         o = np.flatnonzero(outside)
         a = np.stack([ax[o], ay[o]], axis=-1)

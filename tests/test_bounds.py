@@ -54,7 +54,7 @@ def test_gait_cycle_is_statically_stable(report):
     assert st.stable and st.min_margin > 0
     assert st.min_margin == st.margin.min()
     assert st.min_margin_phase == st.phase[np.argmin(st.margin)]
-    assert len(st.phase) == 48 and np.all(st.contacts >= 3)
+    assert len(st.phase) == 24 and np.all(st.contacts >= 3)
 
 
 def _moves(paper, field, factor, attr, gait=PAPER_GAIT):

@@ -127,9 +127,9 @@ def test_design_error_is_a_value_error():
 # ---------------------------------------------------------------- integers and names
 @pytest.mark.parametrize("value, shown", [(1, "1"), (0, "0"), (-3, "-3"), (2.0, "2.0"),
                                           (2.5, "2.5"), (True, "True"), ("6", "'6'"),
-                                          (NAN, "nan")])
-def test_n_segments_must_be_integer_at_least_two(value, shown):
-    with expect_error("n_segments", "must be an integer >= 2", f"got {shown}"):
+                                          (NAN, "nan"), (41, "41"), (200, "200")])
+def test_n_segments_must_be_an_integer_from_2_to_40(value, shown):
+    with expect_error("n_segments", "must be an integer from 2 to 40", f"got {shown}"):
         with_field(PAPER, "n_segments", value)
 
 
@@ -187,14 +187,19 @@ def test_leg_just_long_enough_is_accepted():
 
 
 def test_raising_belly_makes_legs_too_short():
+    # the leg stays short of the ground once the belly rises past the leg's vertical reach
+    # (the antenna is lengthened so that only the legs are at fault)
+    higher = PAPER.legs.length - PAPER.legs.attach_height + PAPER.legs.foot_radius + 0.005
+    antenna = dataclasses.replace(PAPER.antenna, length=1.0)
     with expect_error("legs.length"):
-        with_field(PAPER, "belly_clearance", 0.07)
+        dataclasses.replace(PAPER, antenna=antenna, belly_clearance=higher)
 
 
-@pytest.mark.parametrize("dotted, value", [("legs.foot_radius", 0.07), ("legs.foot_radius", 0.08)])
-def test_foot_radius_must_be_below_leg_length(dotted, value):
-    with expect_error(dotted, "must be < legs.length (0.07 m)"):
-        with_field(PAPER, dotted, value)
+@pytest.mark.parametrize("factor", [1.0, 1.2])
+def test_foot_radius_must_be_below_leg_length(factor):
+    length = PAPER.legs.length
+    with expect_error("legs.foot_radius", f"must be < legs.length ({length:g} m)"):
+        with_field(PAPER, "legs.foot_radius", length * factor)
 
 
 def _antenna_needed(design: RobotDesign) -> float:

@@ -270,7 +270,7 @@ def test_not_utf8(tmp_path):
 @pytest.mark.parametrize("text, fragments", [
     ('mu = "high"', ["mu must be a number", "'high'"]),
     ("mu = true", ["mu must be a number", "True"]),
-    ("n_segments = 6.0", ["n_segments must be an integer >= 2", "6.0"]),
+    ("n_segments = 6.0", ["n_segments must be an integer from 2 to 40", "6.0"]),
     ('n_segments = "6"', ["n_segments must be an integer"]),
     ("name = 3", ["name must be a non-empty string"]),
     ("[legs]\nlength = \"long\"", ["legs.length must be a number", "'long'"]),
@@ -411,7 +411,7 @@ def test_gait_from_dict_unknown_key_names_field():
 def test_with_overrides_leg_length():
     design = with_overrides(PAPER, {"legs.length": 0.09})
     assert design == replace_part(PAPER, "legs", length=0.09)
-    assert PAPER.legs.length == 0.07  # the original is untouched
+    assert PAPER.legs.length == preset("paper").legs.length != 0.09  # the original is untouched
 
 
 def test_with_overrides_several_and_top_level():

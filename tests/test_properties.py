@@ -35,8 +35,8 @@ def test_every_bound_is_finite_positive_and_hmax_is_the_smaller(design):
 @settings(max_examples=200)
 @given(st.floats(0.01, 5.0), st.floats(0.01, 5.0), st.floats(0.1, 3.0))
 def test_friction_bound_strictly_increases_in_mu_and_L(mu1, mu2, length):
-    if mu1 != mu2:
-        lo, hi = sorted((mu1, mu2))
+    lo, hi = sorted((mu1, mu2))
+    if hi > lo * (1 + 1e-9):                       # beyond rounding
         assert friction_bound(lo, length) < friction_bound(hi, length)
     assert friction_bound(mu1, length) < friction_bound(mu1, length * 1.01)
 

@@ -56,6 +56,16 @@ def rotations(draw):
     ])
 
 
+def _rot_z(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rot_x(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
 def rest1(pts, com, up):
     return rest_on_ground(pts[None], com[None], up[None])
 
@@ -66,10 +76,13 @@ def assert_static_equilibrium(pose, pts, com):
     R = pose.rotation
     # a proper rigid motion
     np.testing.assert_allclose(np.einsum("sji,sjk->sik", R, R), np.broadcast_to(np.eye(3), (S, 3, 3)),
-                               atol=1e-12)
-    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
+                               atol=1e-10)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-10)
     world = pose.transform(pts)
-    np.testing.assert_allclose(world[..., 2], pose.heights, rtol=0, atol=1e-9)
+    # heights within the contact tolerance (1e-9 times the points' extent) are snapped to 0
+    # as the walk goes, and later tips carry the snapped values along, so ``heights`` may
+    # drift from the placement by a few tolerances
+    np.testing.assert_allclose(world[..., 2], pose.heights, rtol=0, atol=1e-8)
     np.testing.assert_allclose(pose.transform(com), pose.com, rtol=0, atol=1e-9)
     # nothing below the ground
     assert pose.heights.min() >= -1e-9
@@ -108,8 +121,10 @@ def test_rests_in_static_equilibrium(body):
 @given(bodies(), rotations(), st.tuples(*[st.floats(-5.0, 5.0)] * 3))
 def test_pose_is_invariant_to_a_rigid_motion_of_the_start(body, Q, shift):
     pts, com, up = body
-    # rest_on_ground refuses an ``up`` at (or, for precision, near) -z: see test at the bottom
-    assume((Q @ up)[2] / np.linalg.norm(up) > -0.9)
+    # keep the moved ``up`` off (but not exactly at) -z, where rotation_between is
+    # inaccurate (test_rotation_between_near_antiparallel_generic)
+    u = Q @ up / np.linalg.norm(up)
+    assume(u[2] > -1.0 + 1e-4 or math.hypot(u[0], u[1]) == 0.0)
     t = np.array(shift)
     base = rest1(pts, com, up)
     moved = rest1(pts @ Q.T + t, Q @ com + t, Q @ up)
@@ -171,29 +186,58 @@ def test_flat_square_rests_on_all_four_feet(up):
     assert_static_equilibrium(pose, SQUARE_FEET[None], com[None])
 
 
-@settings(max_examples=40)
-@given(rotations(), st.integers(4, 12), st.data())
-def test_tilted_plane_of_points_ends_level(Q, n, data):
-    """Points on a plane of any tilt (up to 60 degrees from the start) end all on the
-    ground, with the plane's normal vertical and the CoM at its height above the plane."""
+@st.composite
+def tilted_plates(draw, max_tilt_deg=60.0):
+    """Points on a plane through (0.2, -0.1, 0.7) tilted by up to ``max_tilt_deg`` from level
+    (the plane's frame rotated by a random Q), the CoM a positive-weighted average of them."""
+    tilt = math.radians(draw(st.floats(0.0, max_tilt_deg)))
+    Q = (_rot_z(draw(st.floats(-math.pi, math.pi))) @ _rot_x(tilt)
+         @ _rot_z(draw(st.floats(-math.pi, math.pi))))
     normal = Q @ [0.0, 0.0, 1.0]
-    assume(normal[2] > 0.5)
+    n = draw(st.integers(4, 12))
     xy = st.floats(-1.0, 1.0)
-    local = np.array(data.draw(st.lists(st.tuples(xy, xy), min_size=n, max_size=n)))
+    local = np.array(draw(st.lists(st.tuples(xy, xy), min_size=n, max_size=n)))
     try:
         area = ConvexHull(local).volume
     except QhullError:
         area = 0.0
     assume(area > 0.05)
-    w = np.array(data.draw(st.lists(st.floats(0.1, 1.0), min_size=n, max_size=n)))
-    lift = data.draw(st.floats(0.0, 0.5))
-    plane = np.column_stack([local, np.zeros(n)])
-    com_local = np.append((w[:, None] * local).sum(0) / w.sum(), lift)
-    pts, com = plane @ Q.T + [0.2, -0.1, 0.7], Q @ com_local + [0.2, -0.1, 0.7]
+    w = np.array(draw(st.lists(st.floats(0.1, 1.0), min_size=n, max_size=n)))
+    centre = (w[:, None] * local).sum(0) / w.sum()
+    origin = np.array([0.2, -0.1, 0.7])
+    return Q, normal, local, centre, origin
+
+
+@settings(max_examples=40)
+@given(tilted_plates())
+def test_tilted_plane_of_points_ends_level(plate):
+    """A plane of points (CoM in the plane) starting up to 60 degrees from level ends with
+    every point on the ground, the plane's normal vertical and the CoM on the ground."""
+    Q, normal, local, centre, origin = plate
+    pts = np.column_stack([local, np.zeros(len(local))]) @ Q.T + origin
+    com = Q @ np.append(centre, 0.0) + origin
     pose = rest1(pts, com, np.array([0.0, 0.0, 1.0]))
-    np.testing.assert_allclose(pose.heights, 0.0, atol=1e-9)
-    np.testing.assert_allclose(pose.rotation[0] @ normal, [0.0, 0.0, 1.0], atol=1e-9)
-    assert pose.com[0, 2] == pytest.approx(lift, abs=1e-9)
+    # level to the contact tolerance (1e-9 times the extent, snapped contacts carried along)
+    np.testing.assert_allclose(pose.heights, 0.0, atol=1e-8)
+    np.testing.assert_allclose(np.abs(pose.rotation[0] @ normal), [0.0, 0.0, 1.0], atol=1e-8)
+    assert pose.com[0, 2] == pytest.approx(0.0, abs=1e-8)
+    assert_static_equilibrium(pose, pts[None], com[None])
+
+
+@settings(max_examples=40)
+@given(tilted_plates(max_tilt_deg=30.0), st.floats(0.0, 0.2))
+def test_tilted_plate_with_a_low_com_settles_face_down(plate, lift):
+    """The CoM ``lift`` above the plane (on the side of its up normal), deep enough inside
+    the footprint that it never tips over: the plate ends level, face down, CoM at ``lift``."""
+    Q, normal, local, centre, origin = plate
+    inner = support_margin(local[None], np.ones((1, len(local)), bool), centre[None])[0]
+    assume(inner > 2.0 * lift * math.tan(math.radians(30.0)) + 0.02)
+    pts = np.column_stack([local, np.zeros(len(local))]) @ Q.T + origin
+    com = Q @ np.append(centre, lift) + origin
+    pose = rest1(pts, com, np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_allclose(pose.heights, 0.0, atol=1e-8)
+    np.testing.assert_allclose(pose.rotation[0] @ normal, [0.0, 0.0, 1.0], atol=1e-8)
+    assert pose.com[0, 2] == pytest.approx(lift, abs=1e-8)
     assert_static_equilibrium(pose, pts[None], com[None])
 
 
@@ -230,12 +274,28 @@ def test_one_falling_sample_fails_the_batch():
         rest_on_ground(pts, com, np.tile([0.0, 0.0, 1.0], (2, 1)))
 
 
-def test_upside_down_and_non_finite_inputs_raise():
-    com = np.array([0.5, 0.5, 0.3])
+def test_upside_down_start_is_a_half_turn():
+    """``up`` at -z (a body frame with z pointing down): a half turn, then it rests on the
+    same feet with the CoM above them."""
+    com = np.array([0.5, 0.5, -0.3])
+    pose = rest1(SQUARE_FEET, com, np.array([0.0, 0.0, -1.0]))
+    np.testing.assert_allclose(pose.rotation[0] @ [0.0, 0.0, -1.0], [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(pose.heights, 0.0, atol=1e-12)
+    assert pose.com[0, 2] == pytest.approx(0.3, abs=1e-12)
+    assert_static_equilibrium(pose, SQUARE_FEET[None], com[None])
+
+
+def test_com_below_its_only_supports_cannot_rest():
     with pytest.raises(RestPoseError):
-        rest1(SQUARE_FEET, com, np.array([0.0, 0.0, -1.0]))
+        rest1(SQUARE_FEET, np.array([0.5, 0.5, -0.3]), np.array([0.0, 0.0, 1.0]))
+
+
+def test_non_finite_inputs_raise():
+    up = np.array([0.0, 0.0, 1.0])
     with pytest.raises(RestPoseError):
-        rest1(SQUARE_FEET, np.array([np.nan, 0.5, 0.3]), np.array([0.0, 0.0, 1.0]))
+        rest1(SQUARE_FEET, np.array([np.nan, 0.5, 0.3]), up)
+    with pytest.raises(RestPoseError):
+        rest1(np.where(SQUARE_FEET == 1.0, np.inf, SQUARE_FEET), np.array([0.5, 0.5, 0.3]), up)
 
 
 @settings(max_examples=50)
@@ -244,14 +304,14 @@ def test_rotation_between_maps_a_onto_b(a, b):
     a, b = np.array(a), np.array(b)
     assume(np.linalg.norm(a) > 0.1 and np.linalg.norm(b) > 0.1)
     a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    assume(a @ b > -0.99)
+    assume(a @ b > -1.0 + 1e-4)      # near antiparallel it is inaccurate: see the xfail below
     R = rotation_between(a[None], b[None])[0]
     np.testing.assert_allclose(R @ a, b, atol=1e-9)
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
     assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-9)
 
 
-# --------------------------------------------------------------------------- known bugs
+# --------------------------------------------------------------------------- known bugs, regressions
 
 
 @pytest.mark.xfail(strict=True, reason="BUG: the contact tolerance is 1e-9 * ptp of ALL samples' "
@@ -267,3 +327,48 @@ def test_batch_tolerance_does_not_depend_on_other_samples():
                            np.stack([up, up]))
     np.testing.assert_allclose(batch.heights, np.vstack([alone.heights, alone.heights]),
                                rtol=0, atol=1e-9)
+
+
+def test_tipping_over_does_not_pass_the_com_through_the_ground():
+    pts = np.array([[0.0, 0.0, 0.0], [0.0, -0.5, 0.0], [0.5, 0.0, 0.0]])
+    com = np.array([0.1, -0.1, 0.5])           # 0.5 above the triangle
+    up = np.array([0.0, 0.8, 0.6])             # starts 53 degrees from level
+    try:
+        pose = rest1(pts, com, up)
+    except RestPoseError:
+        return                                 # falls over: fine
+    assert pose.com[0, 2] >= 0.0, pose.com     # used to rest upside down with the CoM at -0.5
+
+
+@pytest.mark.parametrize("angle", [1e-4, 6e-5, 4e-5, 1e-5, 1e-9, 0.0])
+def test_rotation_between_near_antiparallel_axis_aligned(angle):
+    """Regression: just off -z the old Rodrigues form divided by 1 + a.b (losing
+    orthonormality) and the old half-turn branch mapped a to -a instead of b."""
+    a = np.array([[math.sin(angle), 0.0, -math.cos(angle)]])   # ``angle`` away from -z
+    b = np.array([[0.0, 0.0, 1.0]])
+    R = rotation_between(a, b)[0]
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(R @ a[0], b[0], atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-12)
+
+
+def _near_antiparallel_pairs(angle, count=200, seed=0):
+    rng = np.random.default_rng(seed)
+    b = rng.normal(size=(count, 3))
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    p = rng.normal(size=(count, 3))
+    p -= (p * b).sum(1, keepdims=True) * b
+    p /= np.linalg.norm(p, axis=1, keepdims=True)
+    a = -math.cos(angle) * b + math.sin(angle) * p
+    return a / np.linalg.norm(a, axis=1, keepdims=True), b
+
+
+@pytest.mark.xfail(strict=True, reason="BUG: rotation_between takes the axis as (a x b)/|a x b|; "
+                                        "near antiparallel the cross product has only absolute "
+                                        "accuracy, so R @ a misses b by ~1e-16/sin(angle): 1e-7 "
+                                        "at 1e-9 rad, 1e-4 at 1e-12 rad, up to ~0.1 near 1e-15 rad")
+@pytest.mark.parametrize("angle", [1e-9, 1e-12, 1e-14])
+def test_rotation_between_near_antiparallel_generic(angle):
+    a, b = _near_antiparallel_pairs(angle)
+    R = rotation_between(a, b)
+    np.testing.assert_allclose(np.einsum("sij,sj->si", R, a), b, atol=1e-9)

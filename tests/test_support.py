@@ -60,12 +60,16 @@ def reference_margin(pts, mask, com):
     return -min(_segment_distance(com, P[i], P[j]) for i, j in hull.simplices)
 
 
-def coincident_contacts(pts, mask, tol=1e-9):
-    """Two or more contacts, all at one point (within the margin's tolerance). The margin
-    wrongly returns -inf there (see the xfail tests at the bottom), so the laws below skip
-    such sets to keep checking everything else."""
-    P = pts[mask]
-    return len(P) >= 2 and float(np.ptp(P, axis=0).max()) <= tol
+def assert_matches(got, ref, tol=1e-9):
+    """``got`` equals the reference to ``tol``. support_margin decides hull edges and "inside"
+    with an absolute tolerance of 1e-9 (contacts within it of a line count as on it, and a
+    com within it inside the boundary is measured as outside, sign flipped), so within a
+    few tolerances of the boundary both need only be that close to zero."""
+    band = 3.0 * tol
+    if abs(ref) <= band:
+        assert abs(got) <= band, (got, ref)
+    else:
+        assert got == pytest.approx(ref, abs=tol)
 
 
 def _rotation(theta):
@@ -82,7 +86,7 @@ def test_matches_convex_hull_reference(case):
     pts, mask, com = case
     ref = reference_margin(pts, mask, com)
     assume(ref is not None)
-    assert margin1(pts, mask, com) == pytest.approx(ref, abs=1e-9)
+    assert_matches(margin1(pts, mask, com), ref)
 
 
 @settings(max_examples=100)
@@ -97,7 +101,7 @@ def test_reference_agrees_for_com_inside_the_hull(case, u, v):
     ref = reference_margin(pts, mask, com)
     assume(ref is not None)
     got = margin1(pts, mask, com)
-    assert got == pytest.approx(ref, abs=1e-9)
+    assert_matches(got, ref)
     assert got >= -1e-9
 
 
@@ -120,7 +124,9 @@ def test_invariant_to_rigid_motion(case, theta, shift):
     pts, mask, com = case
     R, t = _rotation(theta), np.array(shift)
     moved = margin1(pts @ R.T + t, mask, R @ com + t)
-    np.testing.assert_allclose(moved, margin1(pts, mask, com), rtol=0, atol=1e-9)
+    # to a few times the 1e-9 tolerance: rounding may move a contact, or a com within the
+    # tolerance of the boundary (whose sign flips there), across it
+    np.testing.assert_allclose(moved, margin1(pts, mask, com), rtol=0, atol=3e-9)
 
 
 @settings(max_examples=100)
@@ -143,7 +149,8 @@ def test_scales_linearly(case, k):
     pts, mask, com = case
     base = margin1(pts, mask, com)
     scaled = margin1(k * pts, mask, k * com)
-    np.testing.assert_allclose(scaled, k * base, rtol=1e-9, atol=1e-9 * k)
+    # the tolerance is absolute (1e-9 m): within it of the boundary the sign may flip
+    np.testing.assert_allclose(scaled, k * base, rtol=1e-9, atol=2e-9 * max(k, 1.0))
 
 
 @settings(max_examples=150)
@@ -155,7 +162,6 @@ def test_adding_a_contact_never_decreases_the_margin(case, data):
     i = off[data.draw(st.integers(0, len(off) - 1))]
     grown = mask.copy()
     grown[i] = True
-    assume(not coincident_contacts(pts, grown))
     assert margin1(pts, grown, com) >= margin1(pts, mask, com) - 1e-9
 
 
@@ -169,7 +175,6 @@ def test_never_positive_with_collinear_contacts(case, data):
     d = np.array(data.draw(st.tuples(coord, coord)))
     ts = np.array(data.draw(st.lists(st.floats(-1, 1), min_size=len(pts), max_size=len(pts))))
     line = a + ts[:, None] * d
-    assume(not coincident_contacts(line, mask))
     got = margin1(line, mask, com)
     assert got <= 1e-12
     if mask.sum() >= 1:
@@ -253,8 +258,6 @@ def test_no_contact_is_minus_infinity():
     assert out.shape == (3,) and np.all(out == -np.inf)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: an empty point axis (n = 0) raises IndexError "
-                                        "in support_margin instead of returning -inf")
 def test_no_points_at_all_is_minus_infinity():
     out = support_margin(np.zeros((3, 0, 2)), np.zeros((3, 0), bool), np.zeros((3, 2)))
     assert out.shape == (3,) and np.all(out == -np.inf)
@@ -268,12 +271,10 @@ def test_batch_mixing_contact_counts():
     np.testing.assert_allclose(got, [-np.inf, -math.sqrt(0.5), -0.5, 0.5], atol=1e-12)
 
 
-# --------------------------------------------------------------------------- known bugs
+# --------------------------------------------------------------------------- regressions
+# (coincident contacts used to give -inf, an empty point axis used to raise IndexError)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: two or more contacts at one point give -inf "
-                                        "(no pair spans an edge and only count == 1 is handled) "
-                                        "instead of minus the distance to that point")
 @pytest.mark.parametrize("contacts", [
     [[0.0, 0.0], [0.0, 0.0]],
     [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]],
@@ -285,8 +286,6 @@ def test_coincident_contacts_are_minus_the_distance(contacts):
     assert got == pytest.approx(-1.0, abs=1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: adding a contact on top of a single contact "
-                                        "drops the margin from -distance to -inf")
 def test_adding_a_duplicate_contact_keeps_the_margin():
     pts = np.array([[0.0, 0.0], [0.0, 0.0]])
     com = np.array([0.0, 0.0])
