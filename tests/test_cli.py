@@ -130,7 +130,7 @@ def test_bounds_json(default_json):
     for key in ("design", "gait", "bounds", "stability", "head_raise", "versions"):
         assert key in d
     assert {"min_margin", "stable", "margin", "phase"} <= set(d["stability"])
-    assert len(d["stability"]["phase"]) == 48
+    assert len(d["stability"]["phase"]) == 24
     assert {"stall_torque", "cases"} <= set(d["head_raise"])
     assert [c["n_lifted"] for c in d["head_raise"]["cases"]] == [1, 2]
     numbers = list(_walk_numbers(d))
