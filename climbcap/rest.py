@@ -51,29 +51,38 @@ def _apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     return (R @ v[:, :, None])[:, :, 0]
 
 
-def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(S, 3, 3) rotations taking unit vectors ``a`` (S, 3) onto ``b`` (S, 3): about
-    ``a x b`` by ``atan2(|a x b|, a . b)``, a half turn about a normal of ``a`` when the
-    two are antiparallel. Orthonormal to rounding for every input (the closed form
-    ``I + [v]x + [v]x^2 / (1 + a.b)`` is used only while every ``a.b > 0``)."""
+def _closed_form(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``I + [v]x + [v]x^2 / (1 + a.b)`` with ``v = a x b``: exact for ``a.b > 0``."""
     v = np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
                   a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
-    cos = (a * b).sum(axis=1)
-    if np.all(cos > 0.0):                 # well-conditioned: I + [v]x + [v]x^2 / (1 + cos)
-        vx = np.zeros((len(a), 3, 3))
-        vx[:, 0, 1], vx[:, 0, 2], vx[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-        vx[:, 1, 0], vx[:, 2, 0], vx[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
-        return np.eye(3) + vx + (vx @ vx) / (1.0 + cos)[:, None, None]
-    sin = np.sqrt((v * v).sum(axis=1))
-    angle = np.arctan2(sin, cos)
-    axis = v / np.where(sin > 0.0, sin, 1.0)[:, None]
-    degenerate = sin < 1e-15
-    if degenerate.any():                  # parallel (angle 0) or antiparallel (angle pi)
-        helper = np.where(np.abs(a[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-        normal = np.cross(a, helper)
-        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
-        axis = np.where(degenerate[:, None], normal, axis)
-    return _axis_rotation(axis, angle)
+    vx = np.zeros((len(a), 3, 3))
+    vx[:, 0, 1], vx[:, 0, 2], vx[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    vx[:, 1, 0], vx[:, 2, 0], vx[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return np.eye(3) + vx + (vx @ vx) / (1.0 + (a * b).sum(axis=1))[:, None, None]
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(S, 3, 3) rotations taking unit vectors ``a`` (S, 3) onto ``b`` (S, 3).
+
+    Where ``a . b > 0`` the closed form ``I + [v]x + [v]x^2 / (1 + a.b)`` (``v = a x b``)
+    is well conditioned; elsewhere a half turn about a normal of ``a`` first takes ``a``
+    to ``-a``, which is within a quarter turn of ``b``. Accurate to rounding everywhere.
+    """
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    R = np.empty((len(a), 3, 3))
+    near = (a * b).sum(axis=1) > 0.0
+    if near.any():
+        R[near] = _closed_form(a[near], b[near])
+    far = ~near
+    if far.any():
+        af = a[far]
+        helper = np.where(np.abs(af[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        n = np.cross(af, helper)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        half = 2.0 * n[:, :, None] * n[:, None, :] - np.eye(3)         # a -> -a
+        R[far] = _closed_form(-af, b[far]) @ half
+    return R
 
 
 def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -102,7 +111,7 @@ class _Settler:
 
     def __init__(self, points, com, up, scale):
         S = len(points)
-        self.tol = 1e-9 * scale
+        self.tol = 1e-9 * scale                       # (S,) per-sample length tolerance
         self.R = rotation_between(up, np.broadcast_to([0.0, 0.0, 1.0], (S, 3)))
         self.P = self.R @ points.transpose(0, 2, 1)
         self.C = _apply(self.R, com)
@@ -125,7 +134,8 @@ class _Settler:
         rel = P - pivot[:, :, None]
         s = rel[:, 0, :] * direction[:, 0, None] + rel[:, 1, :] * direction[:, 1, None]
         h = np.maximum(P[:, 2, :], 0.0)
-        candidate = s > self.tol
+        tol = self.tol[rows, None]
+        candidate = s > tol
         phi = np.where(candidate, np.arctan2(h, np.where(candidate, s, 1.0)), np.inf)
         phi_min = phi.min(axis=1)
         ties = candidate & (phi <= phi_min[:, None] + 1e-9)
@@ -137,7 +147,7 @@ class _Settler:
         R = _axis_rotation(axis, angle)
         P = R @ rel + pivot[:, :, None]
         z = P[:, 2, :]
-        z[np.abs(z) < self.tol] = 0.0
+        z[np.abs(z) < tol] = 0.0
         self.P[rows] = P
         self.C[rows] = _apply(R, self.C[rows] - pivot) + pivot
         self.R[rows] = R @ self.R[rows]
@@ -146,6 +156,7 @@ class _Settler:
 
 
 def _unit(v, tol):
+    """Unit vectors of ``v`` (K, 3) and whether each is longer than ``tol`` (K,)."""
     n = np.sqrt((v * v).sum(axis=-1))
     ok = n > tol
     return np.where(ok[:, None], v / np.where(ok, n, 1.0)[:, None], 0.0), ok
@@ -171,8 +182,8 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
     up = up / np.linalg.norm(up, axis=1, keepdims=True)
     if not (np.all(np.isfinite(points)) and np.all(np.isfinite(com)) and np.all(np.isfinite(up))):
         raise RestPoseError("non-finite support points or centre of mass")
-    scale = float(np.ptp(points.reshape(-1, 3), axis=0).max()) or 1.0
-    st = _Settler(points, com, up, scale)
+    scale = np.ptp(points, axis=1).max(axis=1)          # each sample's own size, m
+    st = _Settler(points, com, up, np.where(scale > 0.0, scale, 1.0))
     S = len(points)
     done = np.zeros(S, bool)
     failed = np.zeros(S, bool)
@@ -195,20 +206,21 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
             break
         a1, a2 = i1[rows], i2[rows]
         p1 = st.point(rows, a1)
-        e, _ = _unit(_horizontal(st.point(rows, a2) - p1), st.tol)
+        tol = st.tol[rows]
+        e, _ = _unit(_horizontal(st.point(rows, a2) - p1), tol)
         r = _horizontal(st.C[rows] - p1)
-        w, off_edge = _unit(r - (r * e).sum(axis=1)[:, None] * e, st.tol)
+        w, off_edge = _unit(r - (r * e).sum(axis=1)[:, None] * e, tol)
         done[rows[~off_edge]] = True     # centre of mass over the contact edge
-        rows, a1, a2, w = rows[off_edge], a1[off_edge], a2[off_edge], w[off_edge]
+        rows, a1, a2, w, tol = rows[off_edge], a1[off_edge], a2[off_edge], w[off_edge], tol[off_edge]
         a3 = st.tip(rows, a1, w)
         failed[rows[a3 < 0]] = True
         ok = a3 >= 0
-        rows, a1, a2, a3 = rows[ok], a1[ok], a2[ok], a3[ok]
+        rows, a1, a2, a3, tol = rows[ok], a1[ok], a2[ok], a3[ok], tol[ok]
         # barycentric coordinates of the CoM in triangle (a1, a2, a3)
         a, b, c = st.point(rows, a1)[:, :2], st.point(rows, a2)[:, :2], st.point(rows, a3)[:, :2]
         v0, v1, v2 = b - a, c - a, st.C[rows, :2] - a
         den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
-        den = np.where(np.abs(den) < st.tol**2, np.nan, den)
+        den = np.where(np.abs(den) < tol**2, np.nan, den)
         l2 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
         l3 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
         lam = np.stack([1.0 - l2 - l3, l2, l3], axis=1)
@@ -221,7 +233,7 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
         i1[rows[move]] = np.where(drop == 0, a2, a1)[move]
         i2[rows[move]] = np.where(drop == 2, a2, a3)[move]
         rows = rows[move]
-    failed |= st.C[:, 2] < -st.tol             # the centre of mass went through the ground
+    failed |= st.C[:, 2] < -st.tol            # the centre of mass went through the ground
     if failed.any() or not done.all():
         bad = np.flatnonzero(failed | ~done)
         raise RestPoseError(f"no resting facet holds the centre of mass for sample(s) "

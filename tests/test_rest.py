@@ -314,9 +314,6 @@ def test_rotation_between_maps_a_onto_b(a, b):
 # --------------------------------------------------------------------------- known bugs, regressions
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: the contact tolerance is 1e-9 * ptp of ALL samples' "
-                                        "points (absolute positions included), so another sample "
-                                        "far away snaps a point 0.1 mm above ground to height 0")
 def test_batch_tolerance_does_not_depend_on_other_samples():
     pts = np.vstack([SQUARE_FEET, [[0.5, 0.5, 1e-4]]])        # a belly point 0.1 mm up
     com, up = np.array([0.5, 0.5, 0.3]), np.array([0.0, 0.0, 1.0])
@@ -363,10 +360,6 @@ def _near_antiparallel_pairs(angle, count=200, seed=0):
     return a / np.linalg.norm(a, axis=1, keepdims=True), b
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: rotation_between takes the axis as (a x b)/|a x b|; "
-                                        "near antiparallel the cross product has only absolute "
-                                        "accuracy, so R @ a misses b by ~1e-16/sin(angle): 1e-7 "
-                                        "at 1e-9 rad, 1e-4 at 1e-12 rad, up to ~0.1 near 1e-15 rad")
 @pytest.mark.parametrize("angle", [1e-9, 1e-12, 1e-14])
 def test_rotation_between_near_antiparallel_generic(angle):
     a, b = _near_antiparallel_pairs(angle)
