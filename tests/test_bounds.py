@@ -112,3 +112,31 @@ def test_report_as_dict_is_plain(report):
     from climbcap.cli import _jsonable
     text = json.dumps(_jsonable(report.as_dict()))
     assert '"H_max"' in text and "NaN" not in text
+
+
+@pytest.mark.parametrize("n_lifted", [1, 2])
+def test_head_raise_torque_is_the_maximum_over_a_dense_sweep(paper, n_lifted):
+    """The analytic maximum equals the gravity torque computed by Pinocchio on a fine
+    sweep of the raise angle (rear segments held level)."""
+    import pinocchio as pin
+    from climbcap.bounds import GRAVITY, model_for
+    robot = model_for(paper)
+    model, data = robot.model, robot.data
+    case = analyze(paper).head_raise.case(n_lifted)
+    rear = int(robot.segment_joint[n_lifted])
+    pitch = int(robot.joint_pitch[n_lifted - 1])
+    behind = int(robot.joint_yaw[n_lifted - 1])
+    torques = []
+    pin.forwardKinematics(model, data, robot.neutral())
+    nominal = pin.SE3(data.oMi[rear])
+    for theta in np.linspace(0.0, np.pi / 2, 721):
+        q = robot.neutral()
+        q[robot.q_pitch[n_lifted - 1]] = theta
+        pin.centerOfMass(model, data, q, True)
+        to_world = nominal * data.oMi[rear].inverse()
+        total, m_behind = data.mass[0], data.mass[behind]
+        c_front = (total * data.com[0] - m_behind * data.oMi[behind].act(data.com[behind])) / (total - m_behind)
+        joint = to_world * data.oMi[pitch]
+        lever = to_world.act(c_front) - joint.translation
+        torques.append(abs(np.cross(lever, [0, 0, -GRAVITY * (total - m_behind)]) @ joint.rotation[:, 1]))
+    assert case.torque == pytest.approx(max(torques), rel=1e-5)
