@@ -1,7 +1,7 @@
 """Cost of a full bounds + stability report vs the bare Pinocchio kinematics it needs.
 
 Baseline, timed in the same process on the same configurations: for every configuration
-the report evaluates (the sampled gait phases, the head-raise angles, the nominal pose),
+the report evaluates (the 24 sampled gait phases and the nominal pose),
 ``pinocchio.centerOfMass`` (which runs the forward kinematics) and reading out the
 placements of the joints whose points the report uses. Everything else the report does
 (gait templates, resting pose, support polygons, margins, head-raise torques, the result
@@ -30,15 +30,12 @@ from climbcap.model import build_model
 from climbcap.presets import preset
 
 
-def _configurations(robot, samples: int = 24, raise_angles: int = 3) -> np.ndarray:
+def _configurations(robot, samples: int = 24) -> np.ndarray:
+    """The configurations a report needs: the sampled gait phases and the nominal pose
+    (bounds L_c and L, and the head-raise analysis, which turns the front part
+    analytically about the raised joint)."""
     pose = gait_pose(PAPER_GAIT, robot.n_segments, phase_grid(samples))
-    q = [robot.configurations(pose)]
-    for k in (1, 2):
-        qk = np.repeat(robot.neutral()[None], raise_angles, axis=0)
-        qk[:, robot.q_pitch[k - 1]] = np.linspace(0, np.pi / 2, raise_angles)
-        q.append(qk)
-    q.append(robot.neutral()[None])
-    return np.vstack(q)
+    return np.vstack([robot.configurations(pose), robot.neutral()[None]])
 
 
 def _best(fn, repeat: int) -> float:

@@ -240,21 +240,26 @@ class _MarginBatch:
         self._margins: list[np.ndarray] = []
 
     def add(self, points: np.ndarray, mask: np.ndarray, com: np.ndarray) -> int:
-        self._items.append((points, mask, com))
+        """Queue polygons ``points[mask]`` (S, n, 2) with ``com`` (S, 2) or (S, C, 2)."""
+        self._items.append((points, mask, com if com.ndim == 3 else com[:, None, :]))
         return len(self._items) - 1
 
     def solve(self) -> "_MarginBatch":
         n = max(p.shape[1] for p, _, _ in self._items)
+        C = max(c.shape[1] for _, _, c in self._items)
         sizes = [len(c) for _, _, c in self._items]
         points = np.zeros((sum(sizes), n, 2))
         mask = np.zeros((sum(sizes), n), bool)
+        com = np.zeros((sum(sizes), C, 2))
         start = 0
-        for (p, m, _), size in zip(self._items, sizes):       # pad with masked-out points
+        for (p, m, c), size in zip(self._items, sizes):       # pad with masked-out points
             points[start:start + size, :p.shape[1]] = p
             mask[start:start + size, :m.shape[1]] = m
+            com[start:start + size, :c.shape[1]] = c
             start += size
-        margins = support_margin(points, mask, np.concatenate([c for _, _, c in self._items]))
-        self._margins = np.split(margins, np.cumsum(sizes)[:-1])
+        margins = support_margin(points, mask, com)
+        self._margins = [part[:, :c.shape[1]].squeeze(1) if c.shape[1] == 1 else part[:, :c.shape[1]]
+                         for part, (_, _, c) in zip(np.split(margins, np.cumsum(sizes)[:-1]), self._items)]
         return self
 
     def __getitem__(self, ticket: int) -> np.ndarray:
@@ -300,45 +305,48 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
                 batch: _MarginBatch, max_lifted: int = 2):
     """Lift segments 1..k (k = 1, 2) with body pitch joint k while the rest stands level.
 
-    Torque: gravity torque of everything ahead of joint k about its axis. Margins: of the
-    whole robot's centre of mass over the feet of the segments left on the ground, all of
-    them (standing) and, over the gait cycle, only those in stance (walking). Every case
-    and angle is evaluated in one batch (rows: case-major, then angle); the polygons are
-    queued on ``batch`` and the returned step builds the result once it is solved.
+    With the segments behind joint k held at the nominal pose, everything ahead of it
+    turns rigidly about the joint axis, so one forward-kinematics pass (the nominal
+    pose) gives every raise angle: the front part's CoM moves on a circle about the axis.
+    Torque: gravity torque of the front part about the axis (exact maximum over the
+    range). Margins: of the whole robot's CoM over the feet of the segments left on the
+    ground, all of them (standing) and, over the gait cycle, only those in stance
+    (walking). The polygons are queued on ``batch``; the returned step builds the result.
     """
     design, N, S, A = robot.design, robot.n_segments, len(pose), len(angles)
     ks = np.arange(1, min(max_lifted, N - 1) + 1)
     K = len(ks)
-    front_mass, front_com = _front_masses(robot, ks)
-    q = np.repeat(robot.neutral()[None], K * A, axis=0)
-    for c, k in enumerate(ks):
-        q[c * A:(c + 1) * A, robot.q_pitch[k - 1]] = angles
-    kin = sample_kinematics(robot, q, belly=False)
-    rows = np.arange(K * A)
-    rear = np.repeat(ks, A)                   # segment index (0-based) of the first one left down
-    # world frame: that segment at its nominal placement (angle 0 is the nominal pose)
-    R_rear, t_rear = kin.segment_rotation[rows, rear], kin.segment_origin[rows, rear]
-    nominal = np.repeat(np.arange(K) * A, A)
-    R0, t0 = kin.segment_rotation[nominal, rear], kin.segment_origin[nominal, rear]
-    R = R0 @ R_rear.transpose(0, 2, 1)
-    t = t0 - (R @ t_rear[:, :, None])[:, :, 0]
-    joint = (R @ t_rear[:, :, None])[:, :, 0] + t
-    axis = (R @ kin.segment_rotation[rows, rear, :, 1:2])[:, :, 0]
-    lever = ((R @ np.repeat(front_com, A, axis=0)[:, :, None])[:, :, 0] + t - joint).reshape(K, A, 3)
-    torque, torque_angle = _max_gravity_torque(lever[:, 0], axis.reshape(K, A, 3)[:, 0],
-                                               GRAVITY * front_mass, angles[-1])
-    soles = (kin.soles.reshape(K * A, 2 * N, 3) @ R.transpose(0, 2, 1) + t[:, None, :])[..., :2]
-    com = ((R @ kin.com[:, :, None])[:, :, 0] + t)[:, :2]
-    # one polygon per (case, angle, stance pattern); pattern 0: every foot down
+    front_mass, front_com = _front_masses(robot, ks)       # nominal pose, root frame = world
+    kin = sample_kinematics(robot, robot.neutral()[None], belly=False)
+    total = design.total_mass
+    com0 = kin.com[0]
+    joint = kin.segment_origin[0, ks]                       # (K, 3) body_pitch_k positions
+    axis = kin.segment_rotation[0, ks, :, 1]                # (K, 3) their axes (+y)
+    lever = front_com - joint
+    torque, torque_angle = _max_gravity_torque(lever, axis, GRAVITY * front_mass, angles[-1])
+    # raising the part ahead by theta turns it by -theta about the joint's axis
+    turn = _rotations(np.repeat(axis, A, axis=0), -np.tile(angles, K)).reshape(K, A, 3, 3)
+    raised = joint[:, None, :] + (turn @ lever[:, None, :, None])[..., 0]          # (K, A, 3)
+    com = com0 + front_mass[:, None, None] / total * (raised - front_com[:, None, :])
+    # one polygon per (case, stance pattern), the centre of mass at every angle;
+    # pattern 0: every foot down
     stance = np.vstack([np.ones((1, 2 * N), bool), pose.stance.reshape(S, 2 * N)])
     codes = stance @ (1 << np.arange(2 * N, dtype=np.int64))         # one integer per pattern
     patterns = stance[np.sort(np.unique(codes, return_index=True)[1])]  # all-down stays first
     U = len(patterns)
-    grounded = np.repeat(np.arange(N), 2)[None, :] >= rear[:, None]          # (K*A, 2N)
-    mask = patterns[None, :, :] & grounded[:, None, :]
-    ticket = batch.add(np.repeat(soles, U, axis=0), mask.reshape(-1, 2 * N), np.repeat(com, U, axis=0))
+    grounded = np.repeat(np.arange(N), 2)[None, :] >= ks[:, None]              # (K, 2N)
+    mask = patterns[None, :, :] & grounded[:, None, :]                           # (K, U, 2N)
+    soles = np.broadcast_to(kin.soles[0].reshape(2 * N, 3)[:, :2], (K * U, 2 * N, 2))
+    ticket = batch.add(soles, mask.reshape(-1, 2 * N), np.repeat(com[..., :2], U, axis=0))
     return lambda: _head_raise_result(design, ks, angles, front_mass, torque, torque_angle,
-                                      batch[ticket].reshape(K, A, U), margin_tolerance)
+                                      batch[ticket].reshape(K, U, A).transpose(0, 2, 1),
+                                      margin_tolerance)
+
+
+def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) rotations about unit ``axis`` (M, 3) by ``angle`` (M,)."""
+    from .rest import _axis_rotation
+    return _axis_rotation(axis, angle)
 
 
 def _max_gravity_torque(lever: np.ndarray, axis: np.ndarray, weight: np.ndarray, top: float):
@@ -396,7 +404,7 @@ def _check_mu(mu) -> float:
 
 def analyze(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float | None = None,
             samples: int = 24, stance_gap_tolerance: float = 0.05, margin_tolerance: float = 1e-3,
-            raise_angles: int = 3, head_pitch: float | None = 0.0) -> ClimbingReport:
+            raise_angles: int = 7, head_pitch: float | None = 0.0) -> ClimbingReport:
     """Full report: bounds, stability over the gait cycle and the head-raise analysis.
 
     ``stance_gap_tolerance`` (m): a stance foot the rigid rest leaves at most this far

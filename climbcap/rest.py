@@ -103,139 +103,41 @@ def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return R
 
 
-class _Settler:
-    """State of the vectorized settling walk; points are stored (S, 3, n) for fast broadcasting.
-
-    Methods act on a subset ``rows`` of the samples: the walk ends at different steps.
-    """
-
-    def __init__(self, points, com, up, scale):
-        S = len(points)
-        self.tol = 1e-9 * scale                       # (S,) per-sample length tolerance
-        self.R = rotation_between(up, np.broadcast_to([0.0, 0.0, 1.0], (S, 3)))
-        self.P = self.R @ points.transpose(0, 2, 1)
-        self.C = _apply(self.R, com)
-        self.t = np.zeros((S, 3))
-        lowest = self.P[:, 2, :].min(axis=1)
-        self.P[:, 2, :] -= lowest[:, None]
-        self.C[:, 2] -= lowest
-        self.t[:, 2] = -lowest
-
-    def point(self, rows, index):
-        """(len(rows), 3) coordinates of support ``index[k]`` of sample ``rows[k]``."""
-        return self.P[rows, :, index]
-
-    def tip(self, rows, pivot_index, direction):
-        """Rotate samples ``rows`` about the horizontal axis through their pivot support,
-        normal to ``direction`` (unit, horizontal), so the ``direction`` side goes down,
-        until the next support touches. Returns that support's index (-1 where none)."""
-        P = self.P[rows]
-        pivot = P[np.arange(len(rows)), :, pivot_index]
-        rel = P - pivot[:, :, None]
-        s = rel[:, 0, :] * direction[:, 0, None] + rel[:, 1, :] * direction[:, 1, None]
-        h = np.maximum(P[:, 2, :], 0.0)
-        tol = self.tol[rows, None]
-        candidate = s > tol
-        phi = np.where(candidate, np.arctan2(h, np.where(candidate, s, 1.0)), np.inf)
-        phi_min = phi.min(axis=1)
-        ties = candidate & (phi <= phi_min[:, None] + 1e-9)
-        touching = np.argmax(np.where(ties, s, -np.inf), axis=1)
-        # a support must come down within a quarter turn; beyond it the shape flips over
-        found = np.isfinite(phi_min) & (phi_min < 0.5 * np.pi)
-        angle = np.where(found, phi_min, 0.0)
-        axis = np.stack([-direction[:, 1], direction[:, 0], np.zeros(len(direction))], axis=1)
-        R = _axis_rotation(axis, angle)
-        P = R @ rel + pivot[:, :, None]
-        z = P[:, 2, :]
-        z[np.abs(z) < tol] = 0.0
-        self.P[rows] = P
-        self.C[rows] = _apply(R, self.C[rows] - pivot) + pivot
-        self.R[rows] = R @ self.R[rows]
-        self.t[rows] = _apply(R, self.t[rows] - pivot) + pivot
-        return np.where(found, touching, -1)
-
-
-def _unit(v, tol):
-    """Unit vectors of ``v`` (K, 3) and whether each is longer than ``tol`` (K,)."""
-    n = np.sqrt((v * v).sum(axis=-1))
-    ok = n > tol
-    return np.where(ok[:, None], v / np.where(ok, n, 1.0)[:, None], 0.0), ok
-
-
-def _horizontal(v):
-    out = np.zeros((len(v), 3))
-    out[:, :2] = v[:, :2]
-    return out
-
-
 def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
                    max_iterations: int = 16) -> RestPose:
     """Settle rigid shapes on flat ground (see module docs).
 
     ``points`` (S, n, 3) candidate supports and ``com`` (S, 3) in a body frame, ``up``
     (S, 3) the body direction that starts vertical. Raises :class:`RestPoseError` where
-    no resting facet holds the centre of mass (the shape falls over).
+    no resting facet holds the centre of mass (the shape falls over). Lengths are
+    compared with a tolerance of 1e-9 times each sample's own size.
     """
+    from . import _kernels
     points = np.asarray(points, float)
     com = np.asarray(com, float)
     up = np.asarray(up, float)
-    up = up / np.linalg.norm(up, axis=1, keepdims=True)
+    if points.ndim != 3 or points.shape[2] != 3 or com.shape != (len(points), 3) or up.shape != com.shape:
+        raise RestPoseError(f"expected points (S, n, 3), com and up (S, 3); got {points.shape}, "
+                            f"{com.shape}, {up.shape}")
     if not (np.all(np.isfinite(points)) and np.all(np.isfinite(com)) and np.all(np.isfinite(up))):
-        raise RestPoseError("non-finite support points or centre of mass")
-    scale = np.ptp(points, axis=1).max(axis=1)          # each sample's own size, m
-    st = _Settler(points, com, up, np.where(scale > 0.0, scale, 1.0))
+        raise RestPoseError("non-finite support points, centre of mass or up vector")
+    norm = np.linalg.norm(up, axis=1, keepdims=True)
+    if np.any(norm == 0.0):
+        raise RestPoseError("the up vector must not be zero")
     S = len(points)
-    done = np.zeros(S, bool)
-    failed = np.zeros(S, bool)
-
-    # 1-2: lowest point, then tip about it toward the centre of mass
-    rows = np.arange(S)
-    i1 = np.argmin(st.P[:, 2, :], axis=1)
-    d, moving = _unit(_horizontal(st.C - st.point(rows, i1)), st.tol)
-    done[~moving] = True                 # balanced on a single point
-    rows = rows[moving]
-    i2 = i1.copy()
-    touched = st.tip(rows, i1[rows], d[moving])
-    failed[rows[touched < 0]] = True
-    i2[rows] = np.where(touched < 0, i1[rows], touched)
-    rows = rows[touched >= 0]
-
-    # 3-4: tip about edges until the centre of mass is over a contact triangle
-    for _ in range(max_iterations):
-        if not len(rows):
-            break
-        a1, a2 = i1[rows], i2[rows]
-        p1 = st.point(rows, a1)
-        tol = st.tol[rows]
-        e, _ = _unit(_horizontal(st.point(rows, a2) - p1), tol)
-        r = _horizontal(st.C[rows] - p1)
-        w, off_edge = _unit(r - (r * e).sum(axis=1)[:, None] * e, tol)
-        done[rows[~off_edge]] = True     # centre of mass over the contact edge
-        rows, a1, a2, w, tol = rows[off_edge], a1[off_edge], a2[off_edge], w[off_edge], tol[off_edge]
-        a3 = st.tip(rows, a1, w)
-        failed[rows[a3 < 0]] = True
-        ok = a3 >= 0
-        rows, a1, a2, a3, tol = rows[ok], a1[ok], a2[ok], a3[ok], tol[ok]
-        # barycentric coordinates of the CoM in triangle (a1, a2, a3)
-        a, b, c = st.point(rows, a1)[:, :2], st.point(rows, a2)[:, :2], st.point(rows, a3)[:, :2]
-        v0, v1, v2 = b - a, c - a, st.C[rows, :2] - a
-        den = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
-        den = np.where(np.abs(den) < tol**2, np.nan, den)
-        l2 = (v2[:, 0] * v1[:, 1] - v1[:, 0] * v2[:, 1]) / den
-        l3 = (v0[:, 0] * v2[:, 1] - v2[:, 0] * v0[:, 1]) / den
-        lam = np.stack([1.0 - l2 - l3, l2, l3], axis=1)
-        lam[np.isnan(lam)] = 0.0
-        inside = np.all(lam >= -1e-9, axis=1)
-        done[rows[inside]] = True
-        # drop the vertex opposite the edge the CoM lies beyond
-        drop = np.argmin(lam, axis=1)
-        move = ~inside
-        i1[rows[move]] = np.where(drop == 0, a2, a1)[move]
-        i2[rows[move]] = np.where(drop == 2, a2, a3)[move]
-        rows = rows[move]
-    failed |= st.C[:, 2] < -st.tol            # the centre of mass went through the ground
-    if failed.any() or not done.all():
-        bad = np.flatnonzero(failed | ~done)
+    scale = np.ptp(points, axis=1).max(axis=1) if points.shape[1] else np.ones(S)
+    tol = 1e-9 * np.where(scale > 0.0, scale, 1.0)
+    R = rotation_between(up / norm, np.broadcast_to([0.0, 0.0, 1.0], (S, 3)))
+    P = np.ascontiguousarray(points @ R.transpose(0, 2, 1))
+    C = _apply(R, com)
+    t = np.zeros((S, 3))
+    lowest = P[:, :, 2].min(axis=1)
+    P[:, :, 2] -= lowest[:, None]
+    C[:, 2] -= lowest
+    t[:, 2] = -lowest
+    status = _kernels.settle(P, C, R, t, tol, max_iterations)
+    if np.any(status != _kernels.OK):
+        bad = np.flatnonzero(status != _kernels.OK)
         raise RestPoseError(f"no resting facet holds the centre of mass for sample(s) "
                             f"{bad.tolist()}: the robot would fall over")
-    return RestPose(st.R, st.t, st.P[:, 2, :].copy(), st.C.copy())
+    return RestPose(R, t, P[:, :, 2].copy(), C)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from climbcap import PAPER_GAIT
+from climbcap import PAPER_GAIT, gait_pose, phase_grid
 from climbcap.bounds import analyze, climbing_bounds, friction_bound
 
 CM = 0.01
@@ -140,3 +140,31 @@ def test_head_raise_torque_is_the_maximum_over_a_dense_sweep(paper, n_lifted):
         lever = to_world.act(c_front) - joint.translation
         torques.append(abs(np.cross(lever, [0, 0, -GRAVITY * (total - m_behind)]) @ joint.rotation[:, 1]))
     assert case.torque == pytest.approx(max(torques), rel=1e-5)
+
+
+@pytest.mark.parametrize("n_lifted", [1, 2])
+def test_head_raise_margins_match_pinocchio_at_every_angle(paper, n_lifted):
+    """The analytic turn of the front part agrees with Pinocchio's kinematics of the
+    raised configuration (rear segments held level)."""
+    import pinocchio as pin
+    from climbcap.bounds import _head_raise, _MarginBatch, model_for
+    from climbcap.support import support_margin
+    robot = model_for(paper)
+    model, data = robot.model, robot.data
+    rear = int(robot.segment_joint[n_lifted])
+    pose = gait_pose(PAPER_GAIT, paper.n_segments, phase_grid(4))
+    for theta in np.linspace(0.0, np.pi / 2, 5):
+        pin.forwardKinematics(model, data, robot.neutral())
+        nominal = pin.SE3(data.oMi[rear])
+        q = robot.neutral()
+        q[robot.q_pitch[n_lifted - 1]] = theta
+        pin.centerOfMass(model, data, q)
+        to_world = nominal * data.oMi[rear].inverse()
+        soles = np.array([(to_world * data.oMi[int(robot.joint_lift[j, s])]).act(robot.sole_offset[j, s])
+                          for j in range(n_lifted, paper.n_segments) for s in range(2)])
+        com = to_world.act(data.com[0])
+        expected = support_margin(soles[None, :, :2], np.ones((1, len(soles)), bool), com[None, :2])[0]
+        batch = _MarginBatch()
+        finish = _head_raise(robot, pose, np.array([theta]), 1e-3, batch)
+        batch.solve()
+        assert finish().case(n_lifted).margin == pytest.approx(expected, abs=1e-12)

@@ -121,10 +121,6 @@ def test_rests_in_static_equilibrium(body):
 @given(bodies(), rotations(), st.tuples(*[st.floats(-5.0, 5.0)] * 3))
 def test_pose_is_invariant_to_a_rigid_motion_of_the_start(body, Q, shift):
     pts, com, up = body
-    # keep the moved ``up`` off (but not exactly at) -z, where rotation_between is
-    # inaccurate (test_rotation_between_near_antiparallel_generic)
-    u = Q @ up / np.linalg.norm(up)
-    assume(u[2] > -1.0 + 1e-4 or math.hypot(u[0], u[1]) == 0.0)
     t = np.array(shift)
     base = rest1(pts, com, up)
     moved = rest1(pts @ Q.T + t, Q @ com + t, Q @ up)
@@ -158,15 +154,16 @@ def test_vectorized_equals_one_by_one(n, S, data):
     batch = rest_on_ground(pts, com, up)
     assert batch.rotation.shape == (S, 3, 3) and batch.translation.shape == (S, 3)
     assert batch.heights.shape == (S, n) and batch.com.shape == (S, 3)
-    # The contact tolerance is 1e-9 times the extent of the whole batch, not of each sample
-    # (see test_batch_tolerance_does_not_depend_on_other_samples), so a sample alone may snap
-    # or tip by about that much less: compare placements to 1e-8 (bodies span <= 2 m here).
+    # each sample's contact tolerance is its own (test_batch_tolerance_does_not_depend_on_
+    # other_samples), so a batch equals its samples one by one to rounding
     world = batch.transform(pts)
     for s in range(S):
         one = rest1(pts[s], com[s], up[s])
-        np.testing.assert_allclose(world[s], one.transform(pts[s][None])[0], rtol=0, atol=1e-8)
-        np.testing.assert_allclose(batch.heights[s], one.heights[0], rtol=0, atol=1e-8)
-        np.testing.assert_allclose(batch.com[s], one.com[0], rtol=0, atol=1e-8)
+        np.testing.assert_allclose(batch.rotation[s], one.rotation[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.translation[s], one.translation[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(world[s], one.transform(pts[s][None])[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.heights[s], one.heights[0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(batch.com[s], one.com[0], rtol=0, atol=1e-9)
     assert_static_equilibrium(batch, pts, com)
 
 
@@ -304,17 +301,17 @@ def test_rotation_between_maps_a_onto_b(a, b):
     a, b = np.array(a), np.array(b)
     assume(np.linalg.norm(a) > 0.1 and np.linalg.norm(b) > 0.1)
     a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    assume(a @ b > -1.0 + 1e-4)      # near antiparallel it is inaccurate: see the xfail below
     R = rotation_between(a[None], b[None])[0]
-    np.testing.assert_allclose(R @ a, b, atol=1e-9)
-    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
-    assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_allclose(R @ a, b, atol=1e-12)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-12)
 
 
-# --------------------------------------------------------------------------- known bugs, regressions
+# --------------------------------------------------------------------------- regressions
 
 
 def test_batch_tolerance_does_not_depend_on_other_samples():
+    """Regression: the tolerance was 1e-9 * ptp of ALL samples' points (positions included)."""
     pts = np.vstack([SQUARE_FEET, [[0.5, 0.5, 1e-4]]])        # a belly point 0.1 mm up
     com, up = np.array([0.5, 0.5, 0.3]), np.array([0.0, 0.0, 1.0])
     alone = rest1(pts, com, up)
@@ -327,6 +324,8 @@ def test_batch_tolerance_does_not_depend_on_other_samples():
 
 
 def test_tipping_over_does_not_pass_the_com_through_the_ground():
+    """Regression: a shape tipping over used to roll on through the ground and 'rest'
+    upside down with the CoM below it."""
     pts = np.array([[0.0, 0.0, 0.0], [0.0, -0.5, 0.0], [0.5, 0.0, 0.0]])
     com = np.array([0.1, -0.1, 0.5])           # 0.5 above the triangle
     up = np.array([0.0, 0.8, 0.6])             # starts 53 degrees from level
@@ -362,6 +361,9 @@ def _near_antiparallel_pairs(angle, count=200, seed=0):
 
 @pytest.mark.parametrize("angle", [1e-9, 1e-12, 1e-14])
 def test_rotation_between_near_antiparallel_generic(angle):
+    """Regression: the axis (a x b)/|a x b| missed b by ~1e-16/sin(angle) near antiparallel."""
     a, b = _near_antiparallel_pairs(angle)
     R = rotation_between(a, b)
-    np.testing.assert_allclose(np.einsum("sij,sj->si", R, a), b, atol=1e-9)
+    np.testing.assert_allclose(np.einsum("sij,sj->si", R, a), b, atol=1e-12)
+    np.testing.assert_allclose(np.einsum("sji,sjk->sik", R, R), np.broadcast_to(np.eye(3), R.shape),
+                               atol=1e-12)
