@@ -29,7 +29,7 @@ import pinocchio as pin
 from .design import RobotDesign
 from .gait import PAPER_GAIT, GaitParameters, gait_pose, phase_grid
 from .model import RobotModel, build_model
-from .rest import RestPose, rest_on_ground
+from .rest import RestPose, axis_rotations, rest_on_ground
 from .sampling import KinematicSamples, sample_kinematics
 from .support import support_margin
 
@@ -325,7 +325,7 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     lever = front_com - joint
     torque, torque_angle = _max_gravity_torque(lever, axis, GRAVITY * front_mass, angles[-1])
     # raising the part ahead by theta turns it by -theta about the joint's axis
-    turn = _rotations(np.repeat(axis, A, axis=0), -np.tile(angles, K)).reshape(K, A, 3, 3)
+    turn = axis_rotations(np.repeat(axis, A, axis=0), -np.tile(angles, K)).reshape(K, A, 3, 3)
     raised = joint[:, None, :] + (turn @ lever[:, None, :, None])[..., 0]          # (K, A, 3)
     com = com0 + front_mass[:, None, None] / total * (raised - front_com[:, None, :])
     # one polygon per (case, stance pattern), the centre of mass at every angle;
@@ -341,12 +341,6 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     return lambda: _head_raise_result(design, ks, angles, front_mass, torque, torque_angle,
                                       batch[ticket].reshape(K, U, A).transpose(0, 2, 1),
                                       margin_tolerance)
-
-
-def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(M, 3, 3) rotations about unit ``axis`` (M, 3) by ``angle`` (M,)."""
-    from .rest import _axis_rotation
-    return _axis_rotation(axis, angle)
 
 
 def _max_gravity_torque(lever: np.ndarray, axis: np.ndarray, weight: np.ndarray, top: float):

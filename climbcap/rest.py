@@ -1,4 +1,4 @@
-"""Quasi-static resting pose of a rigid shape on flat ground, vectorized over samples.
+"""Quasi-static resting pose of a rigid shape on flat ground, for many samples at once.
 
 Method (quasi-static settling). For each sample the robot's shape is rigid (joint
 angles fixed) and its candidate supports are points (foot soles, belly corners):
@@ -16,7 +16,10 @@ angles fixed) and its candidate supports are points (foot soles, belly corners):
 Each tip lowers the centre of mass, so the walk ends on a lower convex-hull facet of
 the supports that holds the centre of mass: the equilibrium reached by letting the
 robot settle from the starting orientation. Ties between supports that touch at the
-same angle (coplanar feet) go to the support farthest toward the centre of mass.
+same angle (coplanar feet) go to the support farthest toward the centre of mass. A
+shape that would turn more than a quarter turn before the next support touches, or
+whose centre of mass would pass below the ground, falls over: RestPoseError. The walk
+itself runs compiled (:mod:`climbcap._kernels`).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import numpy as np
 
 from .errors import RestPoseError
 
-__all__ = ["RestPose", "rest_on_ground", "rotation_between"]
+__all__ = ["RestPose", "rest_on_ground", "rotation_between", "axis_rotations"]
 
 
 @dataclass(frozen=True)
@@ -85,7 +88,7 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return R
 
 
-def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+def axis_rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """(S, 3, 3) Rodrigues rotations about unit axes (S, 3) by ``angle`` (S,)."""
     x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
     c, s = np.cos(angle), np.sin(angle)
