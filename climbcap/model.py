@@ -34,8 +34,11 @@ SIDES = ("left", "right")
 _SIDE_SIGN = (1.0, -1.0)
 
 
+_EYE = np.eye(3)
+
+
 def _translation(x: float, y: float, z: float) -> pin.SE3:
-    return pin.SE3(np.eye(3), np.array([x, y, z], dtype=float))
+    return pin.SE3(_EYE, np.array([x, y, z], dtype=float))
 
 
 def _box_inertia(mass: float, size, center) -> pin.Inertia:
@@ -53,9 +56,8 @@ def _rod_inertia(mass: float, start, end) -> pin.Inertia:
 
 
 def _body_frame(model: pin.Model, name: str, joint: int) -> int:
-    """A JOINT frame for ``joint`` and a BODY frame ``name`` on it (as the URDF parser makes)."""
-    joint_frame = model.addJointFrame(joint, 0)
-    return model.addBodyFrame(name, joint, pin.SE3.Identity(), joint_frame)
+    """A BODY frame ``name`` at the origin of ``joint`` (it names the link in the URDF)."""
+    return model.addBodyFrame(name, joint, pin.SE3.Identity(), 0)
 
 
 @dataclass

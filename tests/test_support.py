@@ -113,8 +113,8 @@ def test_reference_agrees_for_com_inside_the_hull(case, u, v):
 def test_invariant_to_permutation(case, data):
     pts, mask, com = case
     perm = np.array(data.draw(st.permutations(range(len(pts)))))
-    # to the 1e-9 tolerance: contacts within it of each other count as one point, measured
-    # from whichever comes first
+    # to the 1e-9 tolerance: contacts within it of each other (or of a hull line) may be
+    # merged differently in another order
     np.testing.assert_allclose(margin1(pts[perm], mask[perm], com), margin1(pts, mask, com),
                                rtol=0, atol=2e-9)
 
