@@ -31,7 +31,7 @@ import numpy as np
 from .design import _number, _non_negative, _positive, _set
 from .errors import DesignError
 
-__all__ = ["GaitParameters", "GaitPose", "gait_pose", "phase_grid", "PAPER_GAIT"]
+__all__ = ["GaitParameters", "GaitPose", "GaitTemplate", "gait_pose", "phase_grid", "PAPER_GAIT"]
 
 
 @dataclass(frozen=True)
@@ -106,37 +106,83 @@ def phase_grid(samples: int) -> np.ndarray:
     return np.arange(samples) * (2.0 * np.pi / samples)
 
 
-def _leg_angles(phi: np.ndarray, gait: GaitParameters) -> tuple[np.ndarray, ...]:
-    D = gait.duty_factor
-    stance = phi < 2.0 * np.pi * D
-    swing_progress = (phi - 2.0 * np.pi * D) / (2.0 * np.pi * (1.0 - D))  # 0..1 in swing
-    shoulder = np.where(stance,
-                        gait.leg_amplitude * np.cos(phi / (2.0 * D)),
-                        -gait.leg_amplitude * np.cos(np.pi * swing_progress))
-    lift = np.where(stance, 0.0, gait.lift_amplitude * np.sin(np.pi * np.clip(swing_progress, 0, 1)))
-    return shoulder, lift, stance
+class GaitTemplate:
+    """The wave templates of one gait for an ``n_segments`` robot, with the per-joint phase
+    offsets precomputed: :meth:`pose` evaluates many phases at once, :meth:`vector` one
+    phase straight into the joint-vector order of :class:`controller.plant.JointLayout`
+    (yaw, pitch, shoulder, lift; the antenna is left to the caller)."""
+
+    def __init__(self, gait: GaitParameters, n_segments: int):
+        self.gait = gait
+        self.n_segments = N = n_segments
+        xi = gait.wave_number
+        shift = 2.0 * np.pi * xi / N
+        self._yaw_offset = -shift * np.arange(N - 1)
+        self._pitch_offset = -2.0 * shift * np.arange(N - 1)
+        left, right = (np.pi, 0.0) if gait.mirror else (0.0, np.pi)
+        base = -(xi / N + 0.5) * np.pi - shift * np.arange(N)          # tau_c - tau_b per leg
+        self._leg_offset = np.stack([base + left, base + right], axis=1)  # (N, 2)
+        self._leg_offset_flat = self._leg_offset.reshape(-1)
+        self._yaw_sign = -1.0 if gait.mirror else 1.0
+        self._yaw_offset_list = self._yaw_offset.tolist()
+        self._pitch_offset_list = self._pitch_offset.tolist()
+        self._leg_offset_list = self._leg_offset_flat.tolist()
+
+    def _legs(self, phi: np.ndarray):
+        g = self.gait
+        D = g.duty_factor
+        stance = phi < 2.0 * np.pi * D
+        swing = (phi - 2.0 * np.pi * D) / (2.0 * np.pi * (1.0 - D))      # 0..1 in swing
+        shoulder = np.where(stance, g.leg_amplitude * np.cos(phi / (2.0 * D)),
+                            -g.leg_amplitude * np.cos(np.pi * swing))
+        lift = np.where(stance, 0.0, g.lift_amplitude * np.sin(np.pi * np.clip(swing, 0.0, 1.0)))
+        return shoulder, lift, stance
+
+    def pose(self, phase) -> GaitPose:
+        """Joint angles at gait phases ``phase`` (rad, scalar or 1-D array)."""
+        tau = np.atleast_1d(np.asarray(phase, dtype=float))
+        if tau.ndim != 1:
+            raise ValueError("phase must be a scalar or a 1-D array")
+        if not np.all(np.isfinite(tau)):
+            raise ValueError("phase must be finite")
+        g = self.gait
+        yaw = self._yaw_sign * g.body_amplitude * np.cos(tau[:, None] + self._yaw_offset)
+        pitch = g.vertical_amplitude * np.cos(2.0 * tau[:, None] + self._pitch_offset)
+        phi = np.mod(tau[:, None, None] + self._leg_offset, 2.0 * np.pi)
+        shoulder, lift, stance = self._legs(phi)
+        return GaitPose(tau, yaw, pitch, shoulder, lift, stance)
+
+    def vector(self, phase: float) -> np.ndarray:
+        """Template angles at one phase in joint-vector order (a fresh array, rad).
+
+        Plain float arithmetic: for one phase and a few dozen joints it is several times
+        faster than numpy (a controller calls it at every tick). Tested equal to :meth:`pose`.
+        """
+        g = self.gait
+        two_pi = 2.0 * math.pi
+        D = g.duty_factor
+        stance_end = two_pi * D
+        swing_len = two_pi * (1.0 - D)
+        Av, Ab = g.vertical_amplitude, self._yaw_sign * g.body_amplitude
+        Tl, Ll = g.leg_amplitude, g.lift_amplitude
+        out = [Ab * math.cos(phase + o) for o in self._yaw_offset_list]
+        out += [Av * math.cos(2.0 * phase + o) for o in self._pitch_offset_list]
+        shoulder, lift = [], []
+        for o in self._leg_offset_list:
+            phi = (phase + o) % two_pi
+            if phi < stance_end:
+                shoulder.append(Tl * math.cos(phi / (2.0 * D)))
+                lift.append(0.0)
+            else:
+                progress = (phi - stance_end) / swing_len
+                shoulder.append(-Tl * math.cos(math.pi * progress))
+                lift.append(Ll * math.sin(math.pi * progress))
+        out += shoulder
+        out += lift
+        out.append(0.0)
+        return np.array(out)
 
 
 def gait_pose(gait: GaitParameters, n_segments: int, phase) -> GaitPose:
     """Evaluate the wave templates at gait phases ``phase`` (rad, scalar or array)."""
-    tau_b = np.atleast_1d(np.asarray(phase, dtype=float))
-    if tau_b.ndim != 1:
-        raise ValueError("phase must be a scalar or a 1-D array")
-    if not np.all(np.isfinite(tau_b)):
-        raise ValueError("phase must be finite")
-    N, xi = n_segments, gait.wave_number
-    joint = np.arange(N - 1)          # i - 1 for body joints
-    seg = np.arange(N)                # i - 1 for legs
-    shift = 2.0 * np.pi * xi / N
-    body_yaw = gait.body_amplitude * np.cos(tau_b[:, None] - shift * joint[None, :])
-    body_pitch = gait.vertical_amplitude * np.cos(2.0 * tau_b[:, None] - 2.0 * shift * joint[None, :])
-    tau_c = tau_b - (xi / N + 0.5) * np.pi
-    left_offset, right_offset = (np.pi, 0.0) if gait.mirror else (0.0, np.pi)
-    phi = np.empty((len(tau_b), N, 2))
-    phi[:, :, 0] = tau_c[:, None] - shift * seg[None, :] + left_offset
-    phi[:, :, 1] = tau_c[:, None] - shift * seg[None, :] + right_offset
-    phi = np.mod(phi, 2.0 * np.pi)
-    shoulder, lift, stance = _leg_angles(phi, gait)
-    if gait.mirror:
-        body_yaw = -body_yaw
-    return GaitPose(tau_b, body_yaw, body_pitch, shoulder, lift, stance)
+    return GaitTemplate(gait, n_segments).pose(phase)

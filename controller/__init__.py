@@ -1,0 +1,24 @@
+"""controller: the paper's tactile climbing controllers, for simulation and the real robot.
+
+Needs only numpy and the design description (``climbcap.design``, ``climbcap.gait``):
+it never imports mujoco, pinocchio or casadi, so it runs on a robot's onboard computer.
+"""
+
+from .controllers import FeedbackConfig, FeedbackController, OpenLoopController
+from .estimator import (ANTENNA_AMPLITUDE, ANTENNA_FREQUENCY, AntennaEstimate, AntennaEstimator,
+                        extreme_means, probe_angle, tip_height)
+from .laws import CM_PER_DEG, HeadCommand, HeadController, PitchDownCommand, PitchDownController
+from .log import DecisionLog
+from .plant import (CAPACITANCE_MAX, FSR_MAX, Controller, JointLayout, JointTargets, Plant,
+                    SensorError, SensorFrame)
+from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
+
+__all__ = [
+    "FeedbackConfig", "FeedbackController", "OpenLoopController",
+    "ANTENNA_AMPLITUDE", "ANTENNA_FREQUENCY", "AntennaEstimate", "AntennaEstimator",
+    "extreme_means", "probe_angle", "tip_height",
+    "CM_PER_DEG", "HeadCommand", "HeadController", "PitchDownCommand", "PitchDownController",
+    "DecisionLog", "CAPACITANCE_MAX", "FSR_MAX", "Controller", "JointLayout", "JointTargets",
+    "Plant", "SensorError", "SensorFrame", "DutyFactorTracker", "SensingConfig",
+    "antenna_hit", "foot_contact",
+]

@@ -1,0 +1,187 @@
+"""Open-loop and feedback climbing controllers (paper, section IV).
+
+:class:`OpenLoopController` drives every joint with the wave templates (eqs. 1-3),
+with or without the vertical wave, and probes with the antenna.
+
+:class:`FeedbackController` does the same for every joint except two: the head joint
+(body_pitch_1), set by the head controller from the antenna's Z_max / Z_min, and the
+vertical joint ahead of the floating segment nearest the edge, set by the pitch-down
+controller (which wins when both claim the head joint). As in the paper, the two
+decisions (head angle; which joint pitches down) are taken every quarter gait cycle
+(``decision_interval`` = pi/2 rad of phase) and held in between; the pitch-down
+oscillation itself is evaluated at every update. Decisions start after one antenna
+window (a quarter cycle) has been seen; until then the head joint holds 0 (level).
+
+Frames must arrive in time order: a frame whose time or phase is not later than the
+previous one is not used; the previous targets are repeated (``held=True``) and the
+log row is flagged "out-of-order". Malformed frames are rejected when they are built
+(:meth:`controller.plant.SensorFrame.checked`). Every command is finite and clamped to
+the joint limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from climbcap.design import RobotDesign
+from climbcap.gait import PAPER_GAIT, GaitParameters, GaitTemplate
+
+from .estimator import ANTENNA_AMPLITUDE, ANTENNA_FREQUENCY, AntennaEstimator
+from .laws import HeadController, PitchDownController
+from .log import DecisionLog
+from .plant import JointLayout, JointTargets, SensorFrame
+from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
+
+__all__ = ["OpenLoopController", "FeedbackController", "FeedbackConfig"]
+
+_NAN = float("nan")
+
+
+class _TemplateController:
+    def __init__(self, design: RobotDesign, gait: GaitParameters):
+        self.design = design
+        self.gait = gait
+        self.layout = JointLayout.from_design(design)
+        self.template = GaitTemplate(gait, design.n_segments)
+        self.log = DecisionLog()
+        self._lower = self.layout.lower
+        self._upper = self.layout.upper
+        self._last: JointTargets | None = None
+        self._last_time = -math.inf
+        self._last_phase = -math.inf
+
+    def _in_order(self, frame: SensorFrame) -> bool:
+        return frame.time > self._last_time and frame.phase >= self._last_phase
+
+    def _finish(self, frame: SensorFrame, positions: np.ndarray) -> JointTargets:
+        np.clip(positions, self._lower, self._upper, out=positions)
+        targets = JointTargets(frame.time, positions)
+        self._last, self._last_time, self._last_phase = targets, frame.time, frame.phase
+        return targets
+
+    def _held(self, frame: SensorFrame) -> JointTargets:
+        if self._last is None:
+            raise ValueError("the first frame cannot be out of order")
+        return JointTargets(frame.time, self._last.positions.copy(), held=True)
+
+
+class OpenLoopController(_TemplateController):
+    """The wave templates for every joint; ``vertical=False`` drops the vertical wave."""
+
+    def __init__(self, design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, vertical: bool = True,
+                 antenna_amplitude: float = ANTENNA_AMPLITUDE, antenna_frequency: float = ANTENNA_FREQUENCY):
+        super().__init__(design, gait if vertical else gait.replace(vertical_amplitude=0.0))
+        self.antenna_amplitude = antenna_amplitude
+        self.antenna_frequency = antenna_frequency
+
+    def reset(self) -> None:
+        self.__init__(self.design, self.gait, antenna_amplitude=self.antenna_amplitude,
+                      antenna_frequency=self.antenna_frequency)
+
+    def update(self, frame: SensorFrame) -> JointTargets:
+        if not self._in_order(frame):
+            self._log(frame, self._last, "out-of-order")
+            return self._held(frame)
+        q = self.template.vector(frame.phase)
+        q[self.layout.antenna] = self.antenna_amplitude * math.sin(self.antenna_frequency * frame.phase)
+        targets = self._finish(frame, q)
+        self._log(frame, targets, "")
+        return targets
+
+    def _log(self, frame, targets, flag):
+        head = targets.positions[self.layout.pitch_index(1)] if targets is not None else _NAN
+        self.log.append(time=frame.time, phase=frame.phase, decision=False, branch="open-loop",
+                        z_max=_NAN, z_min=_NAN, hits=0, samples=0,
+                        duty=np.full(self.layout.n_segments, _NAN), floating=0, pitch_joint=0,
+                        head_angle=head, pitch_angle=_NAN, flag=flag)
+
+
+@dataclass(frozen=True)
+class FeedbackConfig:
+    """Parameters of the feedback controller; defaults are the paper's (section IV-C)."""
+
+    head: HeadController | None = None
+    """None: the paper's gains with the design's a and joint range."""
+    pitch_down: PitchDownController | None = None
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    decision_interval: float = math.pi / 2
+    """Gait phase between decisions, rad (a quarter cycle)."""
+    antenna_window: float = math.pi / 2
+    """Antenna history window T, rad of gait phase (one probing oscillation)."""
+    antenna_amplitude: float = ANTENNA_AMPLITUDE
+    antenna_frequency: float = ANTENNA_FREQUENCY
+
+
+class FeedbackController(_TemplateController):
+    """The paper's tactile feedback controller (see module docs)."""
+
+    def __init__(self, design: RobotDesign, gait: GaitParameters = PAPER_GAIT,
+                 config: FeedbackConfig = FeedbackConfig()):
+        super().__init__(design, gait)
+        self.config = config
+        self.head = config.head or HeadController.for_design(design)
+        self.pitch_down = config.pitch_down or PitchDownController.for_design(design)
+        self.estimator = AntennaEstimator(design.head.length, design.antenna.length, config.antenna_window)
+        self.duty = DutyFactorTracker(design.n_segments, config.sensing)
+        self._head_index = self.layout.pitch_index(1)
+        self._antenna_index = self.layout.antenna
+        self._start: float | None = None
+        self._next_decision = math.inf
+        self._head_angle = 0.0
+        self._branch = "warm-up"
+        self._floating = 0
+        self._pitch_joint = 0
+        self._estimate = None
+
+    def reset(self) -> None:
+        self.__init__(self.design, self.gait, self.config)
+
+    def update(self, frame: SensorFrame) -> JointTargets:
+        layout = self.layout
+        if not self._in_order(frame):
+            self._log(frame, False, _NAN, "out-of-order")
+            return self._held(frame)
+        phase = frame.phase
+        cfg = self.config
+        hit = antenna_hit(frame.fsr, cfg.sensing)
+        self.duty.add(phase, foot_contact(frame.capacitance, cfg.sensing))
+        self.estimator.add(phase, hit, frame.joints[self._head_index], frame.joints[self._antenna_index])
+        if self._start is None:
+            self._start = phase
+            self._next_decision = phase + cfg.antenna_window
+        decision = phase >= self._next_decision
+        if decision:
+            self._decide()
+            steps = math.floor((phase - self._next_decision) / cfg.decision_interval) + 1
+            self._next_decision += steps * cfg.decision_interval
+        q = self.template.vector(phase)
+        q[self._antenna_index] = cfg.antenna_amplitude * math.sin(cfg.antenna_frequency * phase)
+        q[self._head_index] = self._head_angle
+        pitch_angle = _NAN
+        if self._pitch_joint:
+            pitch_angle = self.pitch_down.angle(phase)
+            q[layout.pitch_index(self._pitch_joint)] = pitch_angle   # wins over the head law
+        targets = self._finish(frame, q)
+        self._log(frame, decision, pitch_angle, "")
+        return targets
+
+    def _decide(self) -> None:
+        self._estimate = est = self.estimator.estimate()
+        command = self.head.command(est.z_max, est.z_min)
+        self._head_angle, self._branch = command.angle, command.branch
+        segment, joint = self.pitch_down.select(self.duty.floating())
+        self._floating, self._pitch_joint = segment or 0, joint or 0
+
+    def _log(self, frame, decision, pitch_angle, flag) -> None:
+        est = self._estimate
+        self.log.append(
+            time=frame.time, phase=frame.phase, decision=decision, branch=self._branch,
+            z_max=_NAN if est is None or est.z_max is None else est.z_max,
+            z_min=_NAN if est is None or est.z_min is None else est.z_min,
+            hits=0 if est is None else est.hits, samples=0 if est is None else est.samples,
+            duty=self.duty.duty_factors(), floating=self._floating, pitch_joint=self._pitch_joint,
+            head_angle=self._last.positions[self._head_index] if self._last is not None else _NAN,
+            pitch_angle=pitch_angle, flag=flag)
