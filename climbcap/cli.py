@@ -192,6 +192,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("design", nargs="?", help=_DESIGN_HELP)
     p.add_argument("-o", "--output", help="output file (default: standard output)")
     p.set_defaults(func=_cmd_export_urdf)
+
+    from controller.cli import add_replay_parser     # numpy-only; the work loads when it runs
+    add_replay_parser(sub)
     return parser
 
 

@@ -11,6 +11,8 @@ from .laws import CM_PER_DEG, HeadCommand, HeadController, PitchDownCommand, Pit
 from .log import DecisionLog
 from .plant import (CAPACITANCE_MAX, FSR_MAX, Controller, JointLayout, JointTargets, Plant,
                     SensorError, SensorFrame)
+from .recording import Recording, RecordingError, read_frames, write_frames
+from .replay import ReplayResult, replay
 from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
 
 __all__ = [
@@ -20,5 +22,6 @@ __all__ = [
     "CM_PER_DEG", "HeadCommand", "HeadController", "PitchDownCommand", "PitchDownController",
     "DecisionLog", "CAPACITANCE_MAX", "FSR_MAX", "Controller", "JointLayout", "JointTargets",
     "Plant", "SensorError", "SensorFrame", "DutyFactorTracker", "SensingConfig",
-    "antenna_hit", "foot_contact",
+    "antenna_hit", "foot_contact", "Recording", "RecordingError", "read_frames", "write_frames",
+    "ReplayResult", "replay",
 ]

@@ -134,6 +134,7 @@ class FeedbackController(_TemplateController):
         self._branch = "warm-up"
         self._floating = 0
         self._pitch_joint = 0
+        self._pitch_angle = _NAN
         self._estimate = None
 
     def reset(self) -> None:
@@ -142,7 +143,7 @@ class FeedbackController(_TemplateController):
     def update(self, frame: SensorFrame) -> JointTargets:
         layout = self.layout
         if not self._in_order(frame):
-            self._log(frame, False, _NAN, "out-of-order")
+            self._log(frame, False, self._pitch_angle, "out-of-order")
             return self._held(frame)
         phase = frame.phase
         cfg = self.config
@@ -165,6 +166,7 @@ class FeedbackController(_TemplateController):
             pitch_angle = self.pitch_down.angle(phase)
             q[layout.pitch_index(self._pitch_joint)] = pitch_angle   # wins over the head law
         targets = self._finish(frame, q)
+        self._pitch_angle = pitch_angle
         self._log(frame, decision, pitch_angle, "")
         return targets
 

@@ -21,13 +21,15 @@ import numpy as np
 from climbcap.design import RobotDesign
 
 __all__ = ["JointLayout", "SensorFrame", "JointTargets", "Plant", "Controller", "SensorError",
-           "FSR_MAX", "CAPACITANCE_MAX", "SIDES"]
+           "FSR_MAX", "CAPACITANCE_MAX", "MAX_CLOCK", "SIDES"]
 
 FSR_MAX = 1023
 """Largest raw antenna FSR count (10-bit ADC)."""
 CAPACITANCE_MAX = 1023
 """Largest raw MPR121 electrode count (10-bit)."""
 SIDES = ("left", "right")
+MAX_CLOCK = 1e9
+"""Largest |time| (s) and |phase| (rad) a frame may carry (about 50 years of gait)."""
 
 
 class SensorError(ValueError):
@@ -102,7 +104,10 @@ class JointLayout:
 
 
 def _counts(name: str, value, size: int, top: int) -> np.ndarray:
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise SensorError(f"{name} must be {size} counts, got {value!r}") from None
     if arr.shape != (size,):
         raise SensorError(f"{name} must have {size} values, got shape {arr.shape}")
     if arr.dtype.kind == "f":
@@ -142,7 +147,12 @@ class SensorFrame:
                 raise SensorError(f"{name} must be a number, got {value!r}")
             if not math.isfinite(float(value)):
                 raise SensorError(f"{name} must be finite, got {value}")
-        q = np.asarray(joints, dtype=float)
+            if abs(float(value)) > MAX_CLOCK:
+                raise SensorError(f"{name} must be within +/-{MAX_CLOCK:g}, got {value}")
+        try:
+            q = np.asarray(joints, dtype=float)
+        except (TypeError, ValueError):
+            raise SensorError(f"joints must be {len(layout)} numbers, got {joints!r}") from None
         if q.shape != (len(layout),):
             raise SensorError(f"joints must have {len(layout)} angles, got shape {q.shape}")
         if not np.all(np.isfinite(q)):
