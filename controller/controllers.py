@@ -12,9 +12,10 @@ decisions (head angle; which joint pitches down) are taken every quarter gait cy
 oscillation itself is evaluated at every update. Decisions start after one antenna
 window (a quarter cycle) has been seen; until then the head joint holds 0 (level).
 
-Frames must arrive in time order: a frame whose time or phase is not later than the
-previous one is not used; the previous targets are repeated (``held=True``) and the
-log row is flagged "out-of-order". Malformed frames are rejected when they are built
+Frames must arrive in time order: a frame whose time is not later than the previous
+one, or whose phase is earlier, is not used; the previous targets are repeated
+(``held=True``) and the log row is flagged "out-of-order". (A later frame at the same
+phase is used: the gait may pause.) Malformed frames are rejected when they are built
 (:meth:`controller.plant.SensorFrame.checked`). Every command is finite and clamped to
 the joint limits.
 """

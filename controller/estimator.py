@@ -47,9 +47,14 @@ def extreme_means(z: np.ndarray, count: int = 3) -> tuple[float | None, float | 
     z = np.asarray(z, dtype=float)
     pos = z[z > 0.0]
     neg = z[z < 0.0]
-    z_max = float(np.mean(np.sort(pos)[-count:])) if pos.size else None
-    z_min = float(np.mean(np.sort(neg)[:count])) if neg.size else None
-    return z_max, z_min
+    return _mean_within(np.sort(pos)[-count:]), _mean_within(np.sort(neg)[:count])
+
+
+def _mean_within(values: np.ndarray) -> float | None:
+    """Mean of ``values``, clipped to their range (rounding can step outside it)."""
+    if not values.size:
+        return None
+    return float(min(max(values.mean(), values.min()), values.max()))
 
 
 @dataclass(frozen=True)

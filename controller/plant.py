@@ -115,6 +115,8 @@ def _counts(name: str, value, size: int, top: int) -> np.ndarray:
             raise SensorError(f"{name} must be finite counts, got {arr.tolist()}")
         if not np.all(arr == np.round(arr)):
             raise SensorError(f"{name} must be whole counts, got {arr.tolist()}")
+        if np.any(np.abs(arr) > top):
+            raise SensorError(f"{name} must be counts in 0..{top}, got {arr.tolist()}")
     elif arr.dtype.kind not in "iu":
         raise SensorError(f"{name} must be integer counts, got {arr.dtype}")
     arr = arr.astype(np.int64)

@@ -132,9 +132,6 @@ def test_extreme_means_inside_range_of_hits(z):
             assert min(z) - tol <= value <= max(z) + tol
 
 
-@pytest.mark.xfail(strict=True, reason="BUG (minor, numerical): extreme_means returns the rounded mean "
-                   "fl(fl(3x)/3) without clipping, so three equal hits x = 0.1 give Z_max = "
-                   "0.10000000000000002 > max hit")
 def test_extreme_means_never_outside_hits_exactly():
     z_max, _ = extreme_means(np.array([0.1, 0.1, 0.1]))
     assert z_max <= 0.1
@@ -210,7 +207,9 @@ def test_estimate_is_extreme_means_of_hit_heights(paper, rows):
     assert H.tolist() == [r[0] for r in rows] and Z.tolist() == zs
 
 
-@given(p=st.floats(-100, 100), age=st.floats(0.0, 3.0), hit_angle=st.floats(0.05, 1.0))
+@given(p=st.one_of(st.floats(-100, 100), st.sampled_from([0.0, 1.0, -2.5, 0.125])),
+       age=st.one_of(st.floats(0.0, 3.0), st.sampled_from([WINDOW, math.nextafter(WINDOW, 4.0)])),
+       hit_angle=st.floats(0.05, 1.0))
 def test_hit_forgotten_once_a_sample_a_window_later_arrives(paper, p, age, hit_angle):
     est = AntennaEstimator(paper.head.length, paper.antenna.length, WINDOW)
     est.add(p, True, hit_angle, 0.0)             # z > 0
@@ -223,6 +222,19 @@ def test_hit_forgotten_once_a_sample_a_window_later_arrives(paper, p, age, hit_a
         assert e.hits == 0 and e.z_max is None and e.samples == 1
     elif exact_age <= Fraction(WINDOW) * (1 - Fraction(1, 10**9)):
         assert e.hits == 1 and e.z_max is not None and e.samples == 2
+
+
+@pytest.mark.parametrize("p", [0.0, 1.0, 0.125, -3.0])
+def test_hit_forgotten_exactly_one_window_later(paper, p):
+    est = AntennaEstimator(paper.head.length, paper.antenna.length, WINDOW)
+    est.add(p, True, 0.3, 0.0)
+    q = p + WINDOW
+    while Fraction(q) - Fraction(p) < Fraction(WINDOW):     # the first float at least a window later
+        q = math.nextafter(q, math.inf)
+    est.add(p + WINDOW * (1 - 1e-9), False, 0.0, 0.0)
+    assert est.estimate().hits == 1                         # just inside the window: kept
+    est.add(q, False, 0.0, 0.0)
+    assert est.estimate().hits == 0 and est.estimate().z_max is None
 
 
 @given(old=st.lists(samples, max_size=8), recent=st.lists(samples, min_size=1, max_size=8))

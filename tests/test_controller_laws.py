@@ -224,20 +224,32 @@ def test_head_holds_level_during_warm_up_then_decides_every_quarter_cycle(paper)
 # Commands: finite and within limits for any valid frame sequence.
 # ---------------------------------------------------------------------------------------
 
+def _biased_counts(rng, size):
+    """Counts on both sides of the thresholds (0..60, 290..310) and anywhere in 0..1023."""
+    kind = rng.integers(0, 3, size)
+    return np.where(kind == 0, rng.integers(0, 1024, size),
+                    np.where(kind == 1, rng.integers(0, 61, size), rng.integers(290, 311, size)))
+
+
 @st.composite
 def frame_sequences(draw, layout, max_frames=50):
+    """Valid frames, time and phase increasing. Hypothesis draws what the controllers read
+    closely (head pitch, antenna angle, FSR, the steps); the other joints and the foot
+    counts come from a drawn seed, to keep the input small."""
     n = draw(st.integers(1, max_frames), label="frames")
     t = draw(st.floats(-100, 100), label="t0")
     p = draw(st.floats(-100, 100), label="phase0")
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1), label="seed"))
+    head, antenna = layout.pitch_index(1), layout.antenna
+    fsr_count = st.one_of(st.integers(0, 1023), st.integers(290, 310))
     frames = []
-    count = st.integers(0, 1023)
-    # counts biased to both sides of the thresholds, so hits and contacts both happen
-    biased = st.one_of(count, st.integers(0, 60), st.integers(290, 310))
     for _ in range(n):
-        q = draw(st.lists(st.floats(-3.0, 3.0), min_size=len(layout), max_size=len(layout)))
-        fsr = draw(st.lists(biased, min_size=2, max_size=2))
-        cap = draw(st.lists(biased, min_size=2 * layout.n_segments, max_size=2 * layout.n_segments))
-        frames.append(SensorFrame.checked(layout, t, p, q, fsr, cap))
+        q = rng.uniform(-3.0, 3.0, len(layout))
+        q[head] = draw(st.floats(-3.0, 3.0))
+        q[antenna] = draw(st.floats(-3.0, 3.0))
+        fsr = draw(st.tuples(fsr_count, fsr_count))
+        cap = _biased_counts(rng, 2 * layout.n_segments)
+        frames.append(SensorFrame.checked(layout, t, p, q, list(fsr), cap))
         t += draw(st.floats(1e-4, 0.5))
         p += draw(st.floats(1e-4, 1.5))
     return frames
@@ -283,12 +295,17 @@ def test_commands_within_limits_for_any_gains(paper, data, k1, ap, bias, amp):
         _assert_in_limits(layout, ctrl.update(frame))
 
 
-@pytest.mark.xfail(strict=True, reason="BUG (edge): SensorFrame.checked accepts any finite phase, but "
-                   "the controllers raise 'ValueError: math domain error' for |phase| >~ 4.5e307 "
-                   "(2*phase or 4*phase overflows to inf before math.cos/math.sin)", raises=ValueError)
 @pytest.mark.parametrize("cls", [FeedbackController, OpenLoopController])
-def test_huge_finite_phase_gives_finite_commands(paper, cls):
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_largest_accepted_phase_gives_finite_commands(paper, cls, sign):
+    """Phases up to the frame's clock limit keep every command finite and clamped (phase
+    1e308 used to crash math.cos with a domain error; it is now refused at the frame)."""
+    from controller.plant import MAX_CLOCK
     layout = JointLayout.from_design(paper)
-    frame = SensorFrame.checked(layout, 0.0, 1e308, np.zeros(len(layout)), [0, 0],
-                                [0] * (2 * paper.n_segments))
-    _assert_in_limits(layout, cls(paper).update(frame))
+    ctrl = cls(paper)
+    phases = (MAX_CLOCK - 10.0, MAX_CLOCK - 5.0, MAX_CLOCK) if sign > 0 else \
+        (-MAX_CLOCK, -MAX_CLOCK + 5.0, -MAX_CLOCK + 10.0)
+    for k, phase in enumerate(phases):
+        frame = SensorFrame.checked(layout, float(k), phase, np.zeros(len(layout)), [1000, 0],
+                                    [0] * (2 * paper.n_segments))
+        _assert_in_limits(layout, ctrl.update(frame))
