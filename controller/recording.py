@@ -198,9 +198,7 @@ def _header(path: Path, data: Any, design: RobotDesign | None):
     if data.get("design") is not None:
         try:
             stored = design_from_dict(data["design"])
-        except DesignError as exc:
-            fail(f"design: {exc}")
-        except TypeError as exc:  # pragma: no cover - design_from_dict checks every field
+        except (DesignError, TypeError) as exc:
             fail(f"design: {exc}")
         if stored.n_segments != n:
             fail(f"n_segments is {n} but the design has {stored.n_segments} segments")
@@ -208,9 +206,7 @@ def _header(path: Path, data: Any, design: RobotDesign | None):
     if data.get("gait") is not None:
         try:
             gait = gait_from_dict(data["gait"])
-        except DesignError as exc:
-            fail(f"gait: {exc}")
-        except TypeError as exc:
+        except (DesignError, TypeError) as exc:
             fail(f"gait: {exc}")
     used = design if design is not None else stored
     layout = layout_for(n, used)

@@ -16,17 +16,11 @@ from climbcap.cli import main
 from climbcap.design_io import design_from_dict, save_design, with_overrides
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
+from cli_run import run
 
 
 # ------------------------------------------------------------------ helpers
-def _run(capsys, *argv: str) -> tuple[int, str, str]:
-    """(exit code, stdout, stderr) of ``main(argv)``; argparse exits count too."""
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
+_run = run
 
 
 def _no_constants(name: str):

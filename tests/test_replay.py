@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-from climbcap.cli import main
 from climbcap.design_io import save_design
 from climbcap.gait import PAPER_GAIT, GaitTemplate
 from controller import FeedbackController, JointLayout, OpenLoopController, SensorError, SensorFrame
@@ -19,6 +18,7 @@ from controller import probe_angle, tip_height
 from controller.recording import (FORMAT, RecordingError, RecordingFrameError, read_frames,
                                   write_frames)
 from controller.replay import replay
+from cli_run import run
 
 RATE = 100.0          # Hz
 CYCLES = 3
@@ -62,13 +62,7 @@ def log_path(tmp_path, paper, flat):
     return write_frames(tmp_path / "flat.jsonl", layout, frames, design=paper, source="sim")
 
 
-def _run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out, err = capsys.readouterr()
-    return code, out, err
+_run = run
 
 
 def _one_error(code, out, err, *needles):
