@@ -28,10 +28,12 @@ import pinocchio as pin
 from .design import RobotDesign
 from .gait import GaitPose
 
-__all__ = ["RobotModel", "build_model", "SIDES"]
+__all__ = ["RobotModel", "build_model", "SIDES", "ANTENNA_RADIUS"]
 
 SIDES = ("left", "right")
 _SIDE_SIGN = (1.0, -1.0)
+ANTENNA_RADIUS = 0.003
+"""Radius of the antenna rod, m (inertia here, collision capsule in the simulator)."""
 
 
 _EYE = np.eye(3)
@@ -46,12 +48,16 @@ def _box_inertia(mass: float, size, center) -> pin.Inertia:
     return pin.SE3(np.eye(3), np.asarray(center, dtype=float)).act(inertia)
 
 
-def _rod_inertia(mass: float, start, end) -> pin.Inertia:
+def _rod_inertia(mass: float, start, end, radius: float) -> pin.Inertia:
+    """A solid cylinder of ``radius`` from ``start`` to ``end`` (positive-definite inertia,
+    as MuJoCo requires)."""
     start, end = np.asarray(start, float), np.asarray(end, float)
     axis = end - start
     length = float(np.linalg.norm(axis))
     u = axis / length
-    rot = mass * length**2 / 12.0 * (np.eye(3) - np.outer(u, u))
+    axial = 0.5 * mass * radius**2
+    transverse = mass * (3.0 * radius**2 + length**2) / 12.0
+    rot = transverse * (np.eye(3) - np.outer(u, u)) + axial * np.outer(u, u)
     return pin.Inertia(mass, 0.5 * (start + end), rot)
 
 
@@ -175,7 +181,8 @@ def build_model(design: RobotDesign) -> RobotModel:
                              np.array([0.0]), np.array([0.0]),
                              np.array([design.limits.antenna[0]]), np.array([design.limits.antenna[1]]))
     La = design.antenna.length
-    model.appendBodyToJoint(antenna, _rod_inertia(m.antenna, (0, 0, 0), (La, 0, 0)), pin.SE3.Identity())
+    model.appendBodyToJoint(antenna, _rod_inertia(m.antenna, (0, 0, 0), (La, 0, 0), ANTENNA_RADIUS),
+                            pin.SE3.Identity())
     _body_frame(model, "antenna_link", antenna)
     model.addFrame(pin.Frame("antenna_tip", antenna, _translation(La, 0, 0), pin.FrameType.OP_FRAME))
 
@@ -202,7 +209,8 @@ def build_model(design: RobotDesign) -> RobotModel:
                                   np.array([0.0]), np.array([0.0]),
                                   np.array([design.limits.lift[0]]), np.array([design.limits.lift[1]]))
             centre = np.array([0.0, sign * lg.length * np.cos(droop), -lg.length * np.sin(droop)])
-            model.appendBodyToJoint(lift, _rod_inertia(m.leg, (0, 0, 0), centre), pin.SE3.Identity())
+            model.appendBodyToJoint(lift, _rod_inertia(m.leg, (0, 0, 0), centre, 0.5 * lg.foot_radius),
+                                    pin.SE3.Identity())
             _body_frame(model, f"leg_{k}_{side}", lift)
             sole[k - 1, s] = centre + np.array([0, 0, -lg.foot_radius])
             model.addFrame(pin.Frame(f"foot_{k}_{side}", lift, _translation(*sole[k - 1, s]),

@@ -1,0 +1,1 @@
+"""sim: MuJoCo simulation of climbcap robot designs."""

@@ -1,0 +1,95 @@
+"""The MuJoCo model agrees with the Pinocchio model and is healthy (MuJoCo Menagerie style)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from climbcap.model import build_model
+from sim.mjcf import ROBOT_ROOT, SimModelError, SimSettings, robot_spec, scene_spec
+from strategies import designs
+
+
+def _configurations(robot, mj, draw):
+    """A Pinocchio q and the same configuration as MuJoCo qpos."""
+    model = robot.model
+    q = pin.neutral(model)
+    pos = [draw(st.floats(-1, 1)) for _ in range(3)]
+    quat = np.array([draw(st.floats(-1, 1)) for _ in range(4)])
+    quat = quat / np.linalg.norm(quat) if np.linalg.norm(quat) > 1e-3 else np.array([0, 0, 0, 1.0])
+    q[:3], q[3:7] = pos, quat                                   # Pinocchio: x y z w
+    qpos = np.zeros(mj.nq)
+    qpos[:3], qpos[3:7] = pos, [quat[3], quat[0], quat[1], quat[2]]   # MuJoCo: w x y z
+    for j in range(2, model.njoints):
+        idx = model.joints[j].idx_q
+        value = draw(st.floats(float(model.lowerPositionLimit[idx]), float(model.upperPositionLimit[idx])))
+        q[idx] = value
+        qpos[mj.jnt_qposadr[mj.joint(model.names[j]).id]] = value
+    return q, qpos
+
+
+@settings(max_examples=50)
+@given(designs(), st.data())
+def test_mujoco_matches_pinocchio(design, data):
+    robot = build_model(design)
+    mj = robot_spec(design).compile()
+    d = mujoco.MjData(mj)
+    scale = design.body.segment_pitch * design.n_segments
+    assert mj.body_mass.sum() == pytest.approx(robot.total_mass, rel=1e-9)
+    for _ in range(3):
+        q, qpos = _configurations(robot, mj, data.draw)
+        d.qpos[:] = qpos
+        mujoco.mj_forward(mj, d)
+        pin.framesForwardKinematics(robot.model, robot.data, q)
+        com = pin.centerOfMass(robot.model, robot.data, q)
+        assert np.allclose(d.subtree_com[mj.body(ROBOT_ROOT).id], com, atol=1e-6 * scale)
+        for name in robot.frame_names():
+            expected = robot.data.oMf[robot.model.getFrameId(name)].translation
+            assert np.allclose(d.site(name).xpos, expected, atol=1e-6 * scale), name
+
+
+def _warnings(data):
+    return {mujoco.mjtWarning(i).name: w.number for i, w in enumerate(data.warning) if w.number}
+
+
+@pytest.mark.parametrize("n_segments", [4, 6, 8])
+def test_robot_and_scene_compile_step_and_raise_no_warning(paper, n_segments):
+    import dataclasses
+    design = dataclasses.replace(paper, n_segments=n_segments)
+    assert robot_spec(design).compile().nu == len(build_model(design).model.names) - 2
+    spec, _ = scene_spec(design)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)                      # deterministic pseudo-random control
+    lo, hi = model.actuator_ctrlrange.T
+    steps = int(2.0 / model.opt.timestep)
+    for i in range(steps):
+        if i % 25 == 0:
+            data.ctrl[:] = lo + (hi - lo) * (0.5 + 0.3 * (rng.random(model.nu) - 0.5))
+        mujoco.mj_step(model, data)
+    assert not _warnings(data)
+    assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+    assert data.qpos[2] > -0.05                          # did not fall through the ground
+
+
+def test_robot_stands_on_its_feet(paper):
+    spec, _ = scene_spec(paper)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    data.ctrl[:] = 0.0
+    mujoco.mj_step(model, data, nstep=int(1.0 / model.opt.timestep))
+    assert data.qpos[2] == pytest.approx(paper.head_joint_height, abs=0.005)
+    feet = {model.geom(f"foot_{k}_{s}").id for k in range(1, 7) for s in ("left", "right")}
+    touching = {int(g) for c in data.contact[:data.ncon] for g in (c.geom1, c.geom2) if int(g) in feet}
+    assert touching == feet
+
+
+def test_settings_are_validated():
+    with pytest.raises(SimModelError, match="solref_timeconst must be >= 2 x timestep"):
+        SimSettings(timestep=0.01, solref_timeconst=0.01)
+    with pytest.raises(SimModelError, match="settings.kp"):
+        SimSettings(kp=-1.0)
