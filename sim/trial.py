@@ -1,0 +1,190 @@
+"""One climbing trial with the paper's protocol (section IV).
+
+The robot starts with its antenna tip 5 cm before the obstacle's near face (the obstacle
+at x = 0, the robot walking toward +x), optionally shifted and turned by small random
+amounts, and runs a controller for ``cycles`` gait cycles (3 s each). Success: the head
+fully passes the far side, i.e. the head joint (the rear end of the head segment) is
+beyond the obstacle's far edge. Outcomes:
+
+* ``"success"``, with the time it happened;
+* ``"stuck"``: no success, and the robot's centre advanced less than 1 cm over the last
+  gait cycle;
+* ``"timeout"``: no success but still moving at the end;
+* ``"diverged"``: the simulation broke down (a NaN, a MuJoCo warning, or runaway motion:
+  root speed above 5 m/s or spin above 60 rad/s), kept apart from real failures;
+* ``"walked"``: no obstacle (flat ground).
+
+The controller runs at ``control_rate`` Hz; between its updates MuJoCo steps at its own
+timestep. Every control tick logs the head joint and the centre of the robot (the mean
+of its segment origins) and the controller's decision log rides along.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from climbcap.design import RobotDesign
+from climbcap.gait import PAPER_GAIT, GaitParameters
+from controller import FeedbackController, OpenLoopController
+
+from .mjcf import SimSettings, scene_spec
+from .plant import SimPlant
+
+__all__ = ["TrialConfig", "TrialResult", "TimeSeries", "run_trial", "make_controller", "CONTROLLERS"]
+
+CONTROLLERS = ("feedback", "open-loop", "open-loop-flat")
+START_GAP = 0.05
+"""Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
+_RUNAWAY_SPEED = 5.0
+_RUNAWAY_SPIN = 60.0
+
+
+def make_controller(name: str, design: RobotDesign, gait: GaitParameters = PAPER_GAIT):
+    """``feedback``, ``open-loop`` (with the vertical wave) or ``open-loop-flat`` (without)."""
+    if name == "feedback":
+        return FeedbackController(design, gait)
+    if name == "open-loop":
+        return OpenLoopController(design, gait)
+    if name == "open-loop-flat":
+        return OpenLoopController(design, gait, vertical=False)
+    raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Everything that defines a trial (and, with the versions, its result)."""
+
+    design: RobotDesign
+    obstacle: object | None = None
+    """A :mod:`sim.obstacles` object (constants or distributions), or None for flat ground."""
+    controller: str = "feedback"
+    gait: GaitParameters = PAPER_GAIT
+    cycles: float = 14.0
+    seed: int = 0
+    start_offset: float = 0.0
+    """Extra distance to the obstacle (+) or overlap (-), m; added to the 5 cm gap."""
+    yaw: float = 0.0
+    """Initial heading, rad."""
+    control_rate: float = 100.0
+    settings: SimSettings = field(default_factory=SimSettings)
+
+    def __post_init__(self):
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {self.controller!r}")
+        for name in ("cycles", "control_rate"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class TimeSeries:
+    """Logged at every control tick (SI units)."""
+
+    time: np.ndarray
+    head: np.ndarray      # (T, 3) head joint position
+    centre: np.ndarray    # (T, 3) mean of the segment origins
+
+    def forward_displacement(self) -> np.ndarray:
+        """Centre's x travel from the start, m."""
+        return self.centre[:, 0] - self.centre[0, 0]
+
+    def vertical_displacement(self) -> np.ndarray:
+        return self.centre[:, 2] - self.centre[0, 2]
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    config: TrialConfig
+    outcome: str
+    time_to_success: float | None
+    series: TimeSeries
+    log: object
+    """The controller's :class:`controller.log.DecisionLog`."""
+    far_x: float | None
+    top_height: float | None
+    reason: str = ""
+    versions: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.outcome == "success"
+
+    def head_past_far_edge(self) -> bool:
+        return self.far_x is not None and bool(np.any(self.series.head[:, 0] > self.far_x))
+
+    def max_head_height(self) -> float:
+        return float(self.series.head[:, 2].max())
+
+    def speed(self) -> float:
+        """Mean forward speed of the centre, m per gait cycle."""
+        duration = self.series.time[-1] - self.series.time[0]
+        return float(self.series.forward_displacement()[-1] / duration * self.config.gait.period)
+
+    def body_lengths_per_cycle(self) -> float:
+        d = self.config.design
+        length = d.head.length + (d.n_segments - 1) * d.body.segment_pitch
+        return self.speed() / length
+
+
+def _diverged(model, data) -> str:
+    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        return "NaN in the state"
+    for i, warning in enumerate(data.warning):
+        if warning.number:
+            return f"MuJoCo warning {mujoco.mjtWarning(i).name}"
+    if np.linalg.norm(data.qvel[:3]) > _RUNAWAY_SPEED or np.linalg.norm(data.qvel[3:6]) > _RUNAWAY_SPIN:
+        return "runaway motion"
+    return ""
+
+
+def run_trial(config: TrialConfig) -> TrialResult:
+    """Run one trial (see module docs)."""
+    from climbcap import __version__
+    design = config.design
+    rng = np.random.default_rng(config.seed)
+    reach = design.head.length + design.antenna.length
+    start_x = -(START_GAP + config.start_offset + reach) if config.obstacle is not None else 0.0
+    spec, info = scene_spec(design, config.settings, obstacle=config.obstacle, obstacle_x=0.0,
+                            start=(start_x, 0.0, None), yaw=config.yaw, rng=rng)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    plant = SimPlant(model, data, design, config.gait.period, rng=rng)
+    controller = make_controller(config.controller, design, config.gait)
+    steps_per_tick = max(1, int(round(1.0 / (config.control_rate * model.opt.timestep))))
+    ticks = int(math.ceil(config.cycles * config.gait.period / (steps_per_tick * model.opt.timestep)))
+    head_site = model.site("head_joint").id
+    segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
+    times, heads, centres = [], [], []
+    outcome, reason, t_success = None, "", None
+    far_x = None if info is None else info.far_x
+    mujoco.mj_forward(model, data)
+    for _ in range(ticks):
+        frame = plant.read()
+        plant.write(controller.update(frame))
+        mujoco.mj_step(model, data, nstep=steps_per_tick)
+        times.append(data.time)
+        heads.append(data.site_xpos[head_site].copy())
+        centres.append(data.xpos[segments].mean(axis=0))
+        reason = _diverged(model, data)
+        if reason:
+            outcome = "diverged"
+            break
+        if far_x is not None and heads[-1][0] > far_x:
+            outcome, t_success = "success", data.time
+            break
+    series = TimeSeries(np.array(times), np.array(heads), np.array(centres))
+    if outcome is None:
+        if config.obstacle is None:
+            outcome = "walked"
+        else:
+            last_cycle = series.time >= series.time[-1] - config.gait.period
+            progress = series.centre[last_cycle, 0].max() - series.centre[last_cycle, 0].min()
+            outcome = "stuck" if progress < 0.01 else "timeout"
+    return TrialResult(config=config, outcome=outcome, time_to_success=t_success, series=series,
+                       log=controller.log, far_x=far_x, top_height=None if info is None else info.top_height,
+                       reason=reason, versions={"climbcap": __version__, "mujoco": mujoco.__version__})
