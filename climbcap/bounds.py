@@ -232,57 +232,19 @@ def _bounds(robot: RobotModel, pose, kin: KinematicSamples, rest: RestPose, mu: 
         binding="b1" if b1 <= b2 else "b2", pivot="leg" if L_h >= L_c else "belly")
 
 
-class _MarginBatch:
-    """Support-polygon problems collected from several analyses and solved in one call."""
-
-    def __init__(self):
-        self._items: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        self._margins: list[np.ndarray] = []
-
-    def add(self, points: np.ndarray, mask: np.ndarray, com: np.ndarray) -> int:
-        """Queue polygons ``points[mask]`` (S, n, 2) with ``com`` (S, 2) or (S, C, 2)."""
-        self._items.append((points, mask, com if com.ndim == 3 else com[:, None, :]))
-        return len(self._items) - 1
-
-    def solve(self) -> "_MarginBatch":
-        n = max(p.shape[1] for p, _, _ in self._items)
-        C = max(c.shape[1] for _, _, c in self._items)
-        sizes = [len(c) for _, _, c in self._items]
-        points = np.zeros((sum(sizes), n, 2))
-        mask = np.zeros((sum(sizes), n), bool)
-        com = np.zeros((sum(sizes), C, 2))
-        start = 0
-        for (p, m, c), size in zip(self._items, sizes):       # pad with masked-out points
-            points[start:start + size, :p.shape[1]] = p
-            mask[start:start + size, :m.shape[1]] = m
-            com[start:start + size, :c.shape[1]] = c
-            start += size
-        margins = support_margin(points, mask, com)
-        self._margins = [part[:, :c.shape[1]].squeeze(1) if c.shape[1] == 1 else part[:, :c.shape[1]]
-                         for part, (_, _, c) in zip(np.split(margins, np.cumsum(sizes)[:-1]), self._items)]
-        return self
-
-    def __getitem__(self, ticket: int) -> np.ndarray:
-        return self._margins[ticket]
-
-
-def _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance, batch: _MarginBatch):
-    """Queue the gait-cycle support polygons on ``batch``; returns the finishing step."""
+def _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance) -> GaitStability:
     S = len(pose)
     heights = rest.heights
     stance = np.zeros(heights.shape, bool)
     stance[:, :2 * robot.n_segments] = pose.stance.reshape(S, -1)
     support = (heights <= 1e-6) | (stance & (heights <= stance_gap_tolerance))
     world = rest.transform(kin.supports())
-    ticket = batch.add(world[..., :2], support, rest.com[:, :2])
-
-    def finish() -> GaitStability:
-        return GaitStability(phase=pose.phase, margin=batch[ticket], contacts=support.sum(axis=1),
-                             stance_gap=np.where(stance, heights, 0.0).max(axis=1),
-                             head_joint_height=rest.transform(kin.head_joint)[:, 2],
-                             stance_gap_tolerance=stance_gap_tolerance,
-                             margin_tolerance=margin_tolerance)
-    return finish
+    return GaitStability(phase=pose.phase, margin=support_margin(world[..., :2], support, rest.com[:, :2]),
+                         contacts=support.sum(axis=1),
+                         stance_gap=np.where(stance, heights, 0.0).max(axis=1),
+                         head_joint_height=rest.transform(kin.head_joint)[:, 2],
+                         stance_gap_tolerance=stance_gap_tolerance,
+                         margin_tolerance=margin_tolerance)
 
 
 def _front_masses(robot: RobotModel, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -302,7 +264,7 @@ def _front_masses(robot: RobotModel, ks: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: float,
-                batch: _MarginBatch, max_lifted: int = 2):
+                max_lifted: int = 2) -> HeadRaiseAnalysis:
     """Lift segments 1..k (k = 1, 2) with body pitch joint k while the rest stands level.
 
     With the segments behind joint k held at the nominal pose, everything ahead of it
@@ -311,7 +273,7 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     Torque: gravity torque of the front part about the axis (exact maximum over the
     range). Margins: of the whole robot's CoM over the feet of the segments left on the
     ground, all of them (standing) and, over the gait cycle, only those in stance
-    (walking). The polygons are queued on ``batch``; the returned step builds the result.
+    (walking).
     """
     design, N, S, A = robot.design, robot.n_segments, len(pose), len(angles)
     ks = np.arange(1, min(max_lifted, N - 1) + 1)
@@ -337,10 +299,9 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     grounded = np.repeat(np.arange(N), 2)[None, :] >= ks[:, None]              # (K, 2N)
     mask = patterns[None, :, :] & grounded[:, None, :]                           # (K, U, 2N)
     soles = np.broadcast_to(kin.soles[0].reshape(2 * N, 3)[:, :2], (K * U, 2 * N, 2))
-    ticket = batch.add(soles, mask.reshape(-1, 2 * N), np.repeat(com[..., :2], U, axis=0))
-    return lambda: _head_raise_result(design, ks, angles, front_mass, torque, torque_angle,
-                                      batch[ticket].reshape(K, U, A).transpose(0, 2, 1),
-                                      margin_tolerance)
+    margins = support_margin(soles, mask.reshape(-1, 2 * N), np.repeat(com[..., :2], U, axis=0))
+    return _head_raise_result(design, ks, angles, front_mass, torque, torque_angle,
+                              margins.reshape(K, U, A).transpose(0, 2, 1), margin_tolerance)
 
 
 def _max_gravity_torque(lever: np.ndarray, axis: np.ndarray, weight: np.ndarray, top: float):
@@ -410,12 +371,11 @@ def analyze(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float
     mu = design.mu if mu is None else _check_mu(mu)
     pose, kin, rest = _rest_cycle(robot, gait, samples, head_pitch)
     top = min(math.pi / 2, design.limits.body_pitch[1])
-    batch = _MarginBatch()
-    stability = _stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance, batch)
-    head_raise = _head_raise(robot, pose, np.linspace(0.0, top, raise_angles), margin_tolerance, batch)
-    batch.solve()
-    return ClimbingReport(design=design, gait=gait, bounds=_bounds(robot, pose, kin, rest, mu),
-                          stability=stability(), head_raise=head_raise(), versions=_versions())
+    return ClimbingReport(
+        design=design, gait=gait, bounds=_bounds(robot, pose, kin, rest, mu),
+        stability=_stability(robot, pose, kin, rest, stance_gap_tolerance, margin_tolerance),
+        head_raise=_head_raise(robot, pose, np.linspace(0.0, top, raise_angles), margin_tolerance),
+        versions=_versions())
 
 
 def _versions() -> dict:

@@ -147,7 +147,7 @@ def test_head_raise_margins_match_pinocchio_at_every_angle(paper, n_lifted):
     """The analytic turn of the front part agrees with Pinocchio's kinematics of the
     raised configuration (rear segments held level)."""
     import pinocchio as pin
-    from climbcap.bounds import _head_raise, _MarginBatch, model_for
+    from climbcap.bounds import _head_raise, model_for
     from climbcap.support import support_margin
     robot = model_for(paper)
     model, data = robot.model, robot.data
@@ -164,7 +164,5 @@ def test_head_raise_margins_match_pinocchio_at_every_angle(paper, n_lifted):
                           for j in range(n_lifted, paper.n_segments) for s in range(2)])
         com = to_world.act(data.com[0])
         expected = support_margin(soles[None, :, :2], np.ones((1, len(soles)), bool), com[None, :2])[0]
-        batch = _MarginBatch()
-        finish = _head_raise(robot, pose, np.array([theta]), 1e-3, batch)
-        batch.solve()
-        assert finish().case(n_lifted).margin == pytest.approx(expected, abs=1e-12)
+        analysis = _head_raise(robot, pose, np.array([theta]), 1e-3)
+        assert analysis.case(n_lifted).margin == pytest.approx(expected, abs=1e-12)
