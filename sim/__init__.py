@@ -7,7 +7,7 @@ obstacles of the paper's experiments are in :mod:`sim.obstacles`; a trial with t
 paper's protocol is :func:`sim.trial.run_trial`.
 """
 
-from .mjcf import ROBOT_ROOT, SimModelError, SimSettings, robot_spec, scene_spec
+from .mjcf import ROBOT_ROOT, SimModelError, SimSettings, compile_model, robot_spec, scene_spec
 from .obstacles import (OBSTACLES, Box, BundledCylinders, CylinderPile, ObstacleError, ObstacleInfo,
                         PipeWithRocks, TwoBoxes, parse_obstacle)
 from .plant import SimPlant
@@ -15,7 +15,7 @@ from .sensors import CapacitanceModel, FsrModel, SensorSynthesizer, geom_normal_
 from .trial import CONTROLLERS, TimeSeries, TrialConfig, TrialResult, make_controller, run_trial
 
 __all__ = [
-    "ROBOT_ROOT", "SimModelError", "SimSettings", "robot_spec", "scene_spec",
+    "ROBOT_ROOT", "SimModelError", "SimSettings", "compile_model", "robot_spec", "scene_spec",
     "OBSTACLES", "Box", "BundledCylinders", "CylinderPile", "ObstacleError", "ObstacleInfo",
     "PipeWithRocks", "TwoBoxes", "parse_obstacle", "SimPlant",
     "CapacitanceModel", "FsrModel", "SensorSynthesizer", "geom_normal_forces",

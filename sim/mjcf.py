@@ -35,7 +35,7 @@ import pinocchio as pin
 from climbcap.design import RobotDesign
 from climbcap.model import ANTENNA_RADIUS, SIDES, RobotModel, build_model
 
-__all__ = ["SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "ROBOT_ROOT"]
+__all__ = ["SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
 
 ROBOT_ROOT = "segment_1"
 """Name of the robot's root (head) body."""
@@ -234,3 +234,13 @@ def scene_spec(design: RobotDesign, settings: SimSettings = SimSettings(), *, ob
         info = resolved.add_to(spec, obstacle_x)
     add_robot(spec, design, settings, position=start, yaw=yaw)
     return spec, info
+
+
+def compile_model(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile ``spec``; MuJoCo's compiler errors become :class:`SimModelError` naming the
+    model and the element."""
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        message = " ".join(str(exc).split())
+        raise SimModelError(f"MuJoCo cannot compile model {spec.modelname!r}: {message}") from None

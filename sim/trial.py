@@ -31,7 +31,7 @@ from climbcap.design import RobotDesign
 from climbcap.gait import PAPER_GAIT, GaitParameters
 from controller import FeedbackController, OpenLoopController
 
-from .mjcf import SimSettings, scene_spec
+from .mjcf import SimSettings, compile_model, scene_spec
 from .plant import SimPlant
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "run_trial", "make_controller", "CONTROLLERS"]
@@ -151,7 +151,7 @@ def run_trial(config: TrialConfig) -> TrialResult:
     start_x = -(START_GAP + config.start_offset + reach) if config.obstacle is not None else 0.0
     spec, info = scene_spec(design, config.settings, obstacle=config.obstacle, obstacle_x=0.0,
                             start=(start_x, 0.0, None), yaw=config.yaw, rng=rng)
-    model = spec.compile()
+    model = compile_model(spec)
     data = mujoco.MjData(model)
     plant = SimPlant(model, data, design, config.gait.period, rng=rng)
     controller = make_controller(config.controller, design, config.gait)

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from climbcap.model import build_model
-from sim.mjcf import ROBOT_ROOT, SimModelError, SimSettings, robot_spec, scene_spec
+from sim.mjcf import ROBOT_ROOT, SimModelError, SimSettings, compile_model, robot_spec, scene_spec
 from strategies import designs
 
 
@@ -93,3 +93,10 @@ def test_settings_are_validated():
         SimSettings(timestep=0.01, solref_timeconst=0.01)
     with pytest.raises(SimModelError, match="settings.kp"):
         SimSettings(kp=-1.0)
+
+
+def test_a_model_mujoco_rejects_is_a_clear_error(paper):
+    spec = robot_spec(paper)
+    spec.body("segment_3").mass = -1.0                  # something MuJoCo refuses
+    with pytest.raises(SimModelError, match="MuJoCo cannot compile model 'paper'"):
+        compile_model(spec)
