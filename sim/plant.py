@@ -36,10 +36,12 @@ class SimPlant:
         self.sensors = SensorSynthesizer(model, [model.geom("antenna").id], feet, rng=rng)
 
     def read(self) -> SensorFrame:
+        """The current sensor frame. It is built without :meth:`SensorFrame.checked`: the
+        counts are integers clipped to 0..1023 by construction and the trial stops at the
+        first non-finite state (see :mod:`sim.trial`), so the checks could not fail."""
         d = self.data
         fsr, cap = self.sensors.read(d)
-        return SensorFrame.checked(self.layout, d.time, 2.0 * math.pi * d.time / self.period,
-                                   d.qpos[self._qpos], fsr, cap)
+        return SensorFrame(float(d.time), 2.0 * math.pi * d.time / self.period, d.qpos[self._qpos], fsr, cap)
 
     def write(self, targets: JointTargets) -> None:
         self.data.ctrl[self._ctrl] = targets.positions

@@ -41,3 +41,22 @@ def test_bad_trial_configuration_is_a_clear_error(paper):
         TrialConfig(paper, cycles=0)
     with pytest.raises(ValueError, match="controller must be one of"):
         make_controller("nope", paper)
+
+
+def test_sim_frames_would_pass_the_checks(paper):
+    """SimPlant builds frames without SensorFrame.checked; they must be valid anyway."""
+    import mujoco
+    from controller import SensorFrame
+    from sim import SimPlant, make_controller, scene_spec
+    spec, _ = scene_spec(paper)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    plant = SimPlant(model, data, paper, 3.0, rng=0)
+    ctrl = make_controller("feedback", paper)
+    for _ in range(50):
+        frame = plant.read()
+        checked = SensorFrame.checked(plant.layout, frame.time, frame.phase, frame.joints,
+                                      frame.fsr, frame.capacitance)
+        assert np.array_equal(checked.fsr, frame.fsr) and np.array_equal(checked.capacitance, frame.capacitance)
+        plant.write(ctrl.update(frame))
+        mujoco.mj_step(model, data, nstep=5)
