@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import time
 
 import mujoco
@@ -24,22 +25,12 @@ from sim.plant import SimPlant
 from sim.trial import TrialConfig, make_controller
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--cycles", type=float, default=14.0)
-    args = parser.parse_args()
-    design = preset("paper")
-    config = TrialConfig(design, None, controller="feedback", cycles=args.cycles)
-    spec, _ = scene_spec(design, config.settings)
-    model = spec.compile()
+def _trial(design, config, model, ticks, per_tick):
+    """One closed-loop run; (wall s, controller s, controls per tick)."""
     data = mujoco.MjData(model)
     plant = SimPlant(model, data, design, config.gait.period, rng=0)
     controller = make_controller("feedback", design)
-    per_tick = int(round(1.0 / (config.control_rate * model.opt.timestep)))
-    ticks = int(math.ceil(args.cycles * config.gait.period / (per_tick * model.opt.timestep)))
-    steps = ticks * per_tick
-    t_ctrl = 0.0
-    controls = []
+    t_ctrl, controls = 0.0, []
     t0 = time.perf_counter()
     for _ in range(ticks):
         c0 = time.perf_counter()
@@ -47,20 +38,46 @@ def main() -> None:
         t_ctrl += time.perf_counter() - c0
         controls.append(data.ctrl.copy())
         mujoco.mj_step(model, data, nstep=per_tick)
-    t_trial = time.perf_counter() - t0
-    # baseline: the same model stepped with the same controls, no sensing or controller
-    bare = mujoco.MjData(model)
+    return time.perf_counter() - t0, t_ctrl, controls
+
+
+def _bare(model, controls, per_tick):
+    """The same model stepped with the same controls, no sensing or controller; wall s."""
+    data = mujoco.MjData(model)
     t0 = time.perf_counter()
     for ctrl in controls:
-        bare.ctrl[:] = ctrl
-        mujoco.mj_step(model, bare, nstep=per_tick)
-    t_bare = time.perf_counter() - t0
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, nstep=per_tick)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cycles", type=float, default=14.0)
+    parser.add_argument("--repeat", type=int, default=5, help="interleaved runs; medians are reported")
+    args = parser.parse_args()
+    design = preset("paper")
+    config = TrialConfig(design, None, controller="feedback", cycles=args.cycles)
+    spec, _ = scene_spec(design, config.settings)
+    model = spec.compile()
+    per_tick = int(round(1.0 / (config.control_rate * model.opt.timestep)))
+    ticks = int(math.ceil(args.cycles * config.gait.period / (per_tick * model.opt.timestep)))
+    steps = ticks * per_tick
+    trials, bares, ctrls = [], [], []
+    for _ in range(args.repeat):
+        t_trial, t_ctrl, controls = _trial(design, config, model, ticks, per_tick)
+        trials.append(t_trial)
+        ctrls.append(t_ctrl)
+        bares.append(_bare(model, controls, per_tick))
+    ratios = [t / b for t, b in zip(trials, bares)]
+    t_trial, t_bare = statistics.median(trials), statistics.median(bares)
     sim_time = steps * model.opt.timestep
-    print(f"simulated          {sim_time:8.1f} s ({steps} steps, control every {per_tick} steps)")
+    print(f"simulated          {sim_time:8.1f} s ({steps} steps, control every {per_tick} steps), "
+          f"medians of {args.repeat} interleaved runs")
     print(f"trial wall         {t_trial:8.3f} s   {steps / t_trial:9.0f} steps/s   {sim_time / t_trial:6.1f} x real time")
     print(f"bare mj_step wall  {t_bare:8.3f} s   {steps / t_bare:9.0f} steps/s  (same controls replayed)")
-    print(f"ratio trial/bare   {t_trial / t_bare:8.3f}")
-    print(f"controller share   {100 * t_ctrl / t_trial:8.1f} %  (sensors + update)")
+    print(f"ratio trial/bare   {statistics.median(ratios):8.3f}  (runs: {', '.join(f'{r:.2f}' for r in ratios)})")
+    print(f"controller share   {100 * statistics.median(ctrls) / t_trial:8.1f} %  (sensors + update)")
 
 
 if __name__ == "__main__":

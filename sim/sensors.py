@@ -192,7 +192,10 @@ class FsrModel:
 
     def expected(self, force_N) -> np.ndarray:
         """The noiseless, unrounded curve (float counts)."""
-        f = np.minimum(_forces("force_N", force_N), _FORCE_CAP)     # no overflow in the power
+        return self._curve(_forces("force_N", force_N))
+
+    def _curve(self, f: np.ndarray) -> np.ndarray:
+        f = np.minimum(f, _FORCE_CAP)                                # no overflow in the power
         return -self.max_count * np.expm1(-self._a * (f / self.hit_force) ** self._p)
 
     def counts(self, force_N, rng=None) -> np.ndarray:
@@ -234,8 +237,10 @@ class CapacitanceModel:
 
     def expected(self, normal_force_N) -> np.ndarray:
         """The noiseless, unrounded curve (float counts)."""
-        f = np.minimum(_forces("normal_force_N", normal_force_N), _FORCE_CAP)
-        s = expit((self.contact_force - f) / self.width)
+        return self._curve(_forces("normal_force_N", normal_force_N))
+
+    def _curve(self, f: np.ndarray) -> np.ndarray:
+        s = expit((self.contact_force - np.minimum(f, _FORCE_CAP)) / self.width)
         return self.grounded + (self.suspended - self.grounded) / self._s0 * s
 
     def counts(self, normal_force_N, rng=None) -> np.ndarray:
@@ -363,5 +368,9 @@ class SensorSynthesizer:
 
     def read(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(fsr_counts (2,), capacitance_counts (n_feet,)), int64 raw counts 0..1023."""
-        fsr_f, feet_f = self.forces(data)
-        return self.fsr.counts(fsr_f, self.rng), self.capacitance.counts(feet_f, self.rng)
+        fsr_f, feet_f = self.forces(data)          # clipped at 0 N
+        if not (np.isfinite(fsr_f).all() and np.isfinite(feet_f).all()):
+            raise ValueError(f"contact forces must be finite, got fsr {fsr_f.tolist()}, "
+                             f"feet {feet_f.tolist()}")
+        return (_to_counts(self.fsr._curve(fsr_f), self.fsr.noise_std, self.rng),
+                _to_counts(self.capacitance._curve(feet_f), self.capacitance.noise_std, self.rng))
