@@ -300,8 +300,20 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     mask = patterns[None, :, :] & grounded[:, None, :]                           # (K, U, 2N)
     soles = np.broadcast_to(kin.soles[0].reshape(2 * N, 3)[:, :2], (K * U, 2 * N, 2))
     margins = support_margin(soles, mask.reshape(-1, 2 * N), np.repeat(com[..., :2], U, axis=0))
-    return _head_raise_result(design, ks, angles, front_mass, torque, torque_angle,
-                              margins.reshape(K, U, A).transpose(0, 2, 1), margin_tolerance)
+    margins = margins.reshape(K, U, A).transpose(0, 2, 1)                          # (K, A, U)
+    standing, walking = margins[:, :, 0], margins[:, :, 1:].min(axis=2)
+    cases = []
+    for c, k in enumerate(ks):
+        im, iw = int(np.argmin(standing[c])), int(np.argmin(walking[c]))
+        cases.append(HeadRaiseCase(
+            n_lifted=int(k), joint=f"body_pitch_{k}", lifted_mass=float(front_mass[c]),
+            torque=float(torque[c]), torque_angle=float(torque_angle[c]),
+            torque_ratio=float(torque[c]) / design.stall_torque,
+            margin=float(standing[c, im]), margin_angle=float(angles[im]),
+            walking_margin=float(walking[c, iw]), walking_margin_angle=float(angles[iw]),
+            liftable=bool(torque[c] <= design.stall_torque),
+            stable=bool(min(standing[c, im], walking[c, iw]) > margin_tolerance)))
+    return HeadRaiseAnalysis(tuple(cases), design.stall_torque, angles)
 
 
 def _max_gravity_torque(lever: np.ndarray, axis: np.ndarray, weight: np.ndarray, top: float):
@@ -320,23 +332,6 @@ def _max_gravity_torque(lever: np.ndarray, axis: np.ndarray, weight: np.ndarray,
     best = np.argmax(arm, axis=1)
     rows = np.arange(len(u))
     return weight * arm[rows, best], candidates[rows, best]
-
-
-def _head_raise_result(design, ks, angles, front_mass, torque, torque_angle, margins,
-                       margin_tolerance):
-    standing, walking = margins[:, :, 0], margins[:, :, 1:].min(axis=2)
-    cases = []
-    for c, k in enumerate(ks):
-        im, iw = int(np.argmin(standing[c])), int(np.argmin(walking[c]))
-        cases.append(HeadRaiseCase(
-            n_lifted=int(k), joint=f"body_pitch_{k}", lifted_mass=float(front_mass[c]),
-            torque=float(torque[c]), torque_angle=float(torque_angle[c]),
-            torque_ratio=float(torque[c]) / design.stall_torque,
-            margin=float(standing[c, im]), margin_angle=float(angles[im]),
-            walking_margin=float(walking[c, iw]), walking_margin_angle=float(angles[iw]),
-            liftable=bool(torque[c] <= design.stall_torque),
-            stable=bool(min(standing[c, im], walking[c, iw]) > margin_tolerance)))
-    return HeadRaiseAnalysis(tuple(cases), design.stall_torque, angles)
 
 
 def climbing_bounds(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float | None = None,

@@ -4,7 +4,8 @@ Needs only numpy and the design description (``climbcap.design``, ``climbcap.gai
 it never imports mujoco, pinocchio or casadi, so it runs on a robot's onboard computer.
 """
 
-from .controllers import FeedbackConfig, FeedbackController, OpenLoopController
+from .controllers import (CONTROLLER_NAMES, FeedbackConfig, FeedbackController, OpenLoopController,
+                          make_controller)
 from .estimator import (ANTENNA_AMPLITUDE, ANTENNA_FREQUENCY, AntennaEstimate, AntennaEstimator,
                         extreme_means, probe_angle, tip_height)
 from .laws import CM_PER_DEG, HeadCommand, HeadController, PitchDownCommand, PitchDownController
@@ -16,7 +17,7 @@ from .replay import ReplayResult, replay
 from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
 
 __all__ = [
-    "FeedbackConfig", "FeedbackController", "OpenLoopController",
+    "CONTROLLER_NAMES", "FeedbackConfig", "FeedbackController", "OpenLoopController", "make_controller",
     "ANTENNA_AMPLITUDE", "ANTENNA_FREQUENCY", "AntennaEstimate", "AntennaEstimator",
     "extreme_means", "probe_angle", "tip_height",
     "CM_PER_DEG", "HeadCommand", "HeadController", "PitchDownCommand", "PitchDownController",

@@ -58,13 +58,6 @@ def add_replay_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _make_controller(kind: str, design, gait):
-    from .controllers import FeedbackController, OpenLoopController
-    if kind == "feedback":
-        return FeedbackController(design, gait)
-    return OpenLoopController(design, gait, vertical=(kind == "open-loop"))
-
-
 def _sequence(values: list, limit: int = 12) -> str:
     if not values:
         return "none"
@@ -110,6 +103,7 @@ def _cmd_replay(args) -> int:
     from climbcap.gait import PAPER_GAIT
     from climbcap.presets import preset
 
+    from .controllers import make_controller
     from .recording import RecordingError, read_frames
     from .replay import replay
 
@@ -129,7 +123,7 @@ def _cmd_replay(args) -> int:
                                      f"preset's ({design.n_segments}); give --design")
         gait = recording.gait or PAPER_GAIT
     try:
-        result = replay(recording, _make_controller(args.controller, design, gait))
+        result = replay(recording, make_controller(args.controller, design, gait))
     except ValueError as exc:
         # read_frames has checked every frame, but a controller can still fail on one,
         # e.g. a finite phase so large that 4 * phase overflows (controller.laws)

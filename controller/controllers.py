@@ -36,7 +36,8 @@ from .log import DecisionLog
 from .plant import JointLayout, JointTargets, SensorFrame
 from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
 
-__all__ = ["OpenLoopController", "FeedbackController", "FeedbackConfig"]
+__all__ = ["OpenLoopController", "FeedbackController", "FeedbackConfig", "CONTROLLER_NAMES",
+           "make_controller"]
 
 _NAN = float("nan")
 
@@ -188,3 +189,16 @@ class FeedbackController(_TemplateController):
             duty=self.duty.duty_factors(), floating=self._floating, pitch_joint=self._pitch_joint,
             head_angle=self._last.positions[self._head_index] if self._last is not None else _NAN,
             pitch_angle=pitch_angle, flag=flag)
+
+
+CONTROLLER_NAMES = ("feedback", "open-loop", "open-loop-flat")
+"""Names accepted by :func:`make_controller` (and the CLI's ``--controller``)."""
+
+
+def make_controller(name: str, design: RobotDesign, gait: GaitParameters = PAPER_GAIT):
+    """``feedback``, ``open-loop`` (with the vertical wave) or ``open-loop-flat`` (without)."""
+    if name == "feedback":
+        return FeedbackController(design, gait)
+    if name in ("open-loop", "open-loop-flat"):
+        return OpenLoopController(design, gait, vertical=(name == "open-loop"))
+    raise ValueError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {name!r}")

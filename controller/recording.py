@@ -194,20 +194,18 @@ def _header(path: Path, data: Any, design: RobotDesign | None):
         source = ""
     if not isinstance(source, str):
         fail(f"source must be a string, got {source!r}")
-    stored = None
-    if data.get("design") is not None:
+    def optional(key, parse):
+        if data.get(key) is None:
+            return None
         try:
-            stored = design_from_dict(data["design"])
+            return parse(data[key])
         except (DesignError, TypeError) as exc:
-            fail(f"design: {exc}")
-        if stored.n_segments != n:
-            fail(f"n_segments is {n} but the design has {stored.n_segments} segments")
-    gait = None
-    if data.get("gait") is not None:
-        try:
-            gait = gait_from_dict(data["gait"])
-        except (DesignError, TypeError) as exc:
-            fail(f"gait: {exc}")
+            fail(f"{key}: {exc}")
+
+    stored = optional("design", design_from_dict)
+    if stored is not None and stored.n_segments != n:
+        fail(f"n_segments is {n} but the design has {stored.n_segments} segments")
+    gait = optional("gait", gait_from_dict)
     used = design if design is not None else stored
     layout = layout_for(n, used)
     if tuple(names) != layout.names:

@@ -29,29 +29,18 @@ import numpy as np
 
 from climbcap.design import RobotDesign
 from climbcap.gait import PAPER_GAIT, GaitParameters
-from controller import FeedbackController, OpenLoopController
+from controller import CONTROLLER_NAMES as CONTROLLERS
+from controller import make_controller
 
 from .mjcf import SimSettings, compile_model, scene_spec
 from .plant import SimPlant
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "run_trial", "make_controller", "CONTROLLERS"]
 
-CONTROLLERS = ("feedback", "open-loop", "open-loop-flat")
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
 _RUNAWAY_SPEED = 5.0
 _RUNAWAY_SPIN = 60.0
-
-
-def make_controller(name: str, design: RobotDesign, gait: GaitParameters = PAPER_GAIT):
-    """``feedback``, ``open-loop`` (with the vertical wave) or ``open-loop-flat`` (without)."""
-    if name == "feedback":
-        return FeedbackController(design, gait)
-    if name == "open-loop":
-        return OpenLoopController(design, gait)
-    if name == "open-loop-flat":
-        return OpenLoopController(design, gait, vertical=False)
-    raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
 
 
 @dataclass(frozen=True)

@@ -60,3 +60,9 @@ def test_sim_frames_would_pass_the_checks(paper):
         assert np.array_equal(checked.fsr, frame.fsr) and np.array_equal(checked.capacitance, frame.capacitance)
         plant.write(ctrl.update(frame))
         mujoco.mj_step(model, data, nstep=5)
+
+
+def test_the_replay_cli_offers_exactly_the_controllers_there_are():
+    from controller import CONTROLLER_NAMES
+    from controller.cli import CONTROLLERS
+    assert tuple(CONTROLLERS) == CONTROLLER_NAMES
