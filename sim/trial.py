@@ -131,8 +131,12 @@ def _diverged(model, data) -> str:
     return ""
 
 
-def run_trial(config: TrialConfig) -> TrialResult:
-    """Run one trial (see module docs)."""
+def run_trial(config: TrialConfig, observer=None) -> TrialResult:
+    """Run one trial (see module docs).
+
+    ``observer(model, data)``, if given, is called once before the first control tick and
+    after every tick (e.g. to render video frames); it must not change ``data``.
+    """
     from climbcap import __version__
     design = config.design
     rng = np.random.default_rng(config.seed)
@@ -152,6 +156,8 @@ def run_trial(config: TrialConfig) -> TrialResult:
     outcome, reason, t_success = None, "", None
     far_x = None if info is None else info.far_x
     mujoco.mj_forward(model, data)
+    if observer is not None:
+        observer(model, data)
     for _ in range(ticks):
         frame = plant.read()
         plant.write(controller.update(frame))
@@ -159,6 +165,8 @@ def run_trial(config: TrialConfig) -> TrialResult:
         times.append(data.time)
         heads.append(data.site_xpos[head_site].copy())
         centres.append(data.xpos[segments].mean(axis=0))
+        if observer is not None:
+            observer(model, data)
         reason = _diverged(model, data)
         if reason:
             outcome = "diverged"
