@@ -19,9 +19,19 @@ Contact settings, for a robot that pushes its feet and belly on edges:
   them slide under sustained tangential load);
 * ``solref`` time constant 0.01 s, at least twice the 2 ms timestep (MuJoCo's stability
   rule), damping ratio 1;
-* foot friction is the design's mu (MuJoCo combines friction of a geom pair with max).
+* robot geoms carry the design's mu with geom ``priority`` 1, so mu is the friction of
+  every robot contact, on the ground and on obstacles alike (MuJoCo takes the
+  higher-priority geom's friction; between equal priorities it takes the max). An
+  obstacle's own ``friction`` governs its contacts with other obstacle pieces and the
+  ground; a surface that should override the robot's mu (the metal beams of
+  :class:`sim.obstacles.TwoBoxes`) has priority 2.
 
-Every hinge has a position servo with the design's stall torque as its force limit.
+Every hinge has a position servo with the design's stall torque as its force limit, except
+the antenna: the real antenna's tip rides on springs so that it deforms instead of
+jamming (paper, Fig. 3). The sim models that with a soft, weak antenna servo
+(``antenna_kp``, ``antenna_torque``) and a passive sprung slide joint along the antenna
+(:data:`ANTENNA_SPRING`, ``antenna_travel``, ``antenna_spring``) that lets a probe wedged
+between the ground and a wall be pushed back instead of stopping the robot.
 """
 
 from __future__ import annotations
@@ -35,10 +45,17 @@ import pinocchio as pin
 from climbcap.design import RobotDesign
 from climbcap.model import ANTENNA_RADIUS, SIDES, RobotModel, build_model
 
-__all__ = ["SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
+__all__ = ["ANTENNA_SPRING", "TOE_PREFIX", "ROBOT_PRIORITY", "SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
 
 ROBOT_ROOT = "segment_1"
 """Name of the robot's root (head) body."""
+ANTENNA_SPRING = "antenna_spring"
+"""Passive slide joint along the antenna (sim only; 0 = fully out, as in Pinocchio)."""
+TOE_PREFIX = "toe_"
+"""Passive sprung toe slides (sim only), one per foot: ``toe_<k>_<side>``; 0 = the design's
+foot position, positive = pushed up toward the leg."""
+ROBOT_PRIORITY = 1
+"""Geom priority of the robot: its friction (the design's mu) governs its contacts."""
 
 
 class SimModelError(ValueError):
@@ -62,17 +79,51 @@ class SimSettings:
     damping: float = 0.02
     """Passive joint damping, N m s / rad."""
     antenna_radius: float = ANTENNA_RADIUS
+    antenna_kp: float = 20.0
+    """Antenna servo stiffness, N m / rad: the antenna is compliant (the paper's springs)."""
+    antenna_torque: float = 0.3
+    """Antenna servo torque limit, N m: at most about 3 N at the 10 cm tip, so a probe
+    that meets a wall is pushed aside instead of holding the robot back."""
+    toe_travel: float = 0.015
+    """Half-range of each foot's sprung toe slide, m (the paper's toe "has a slight range
+    of linear motion"); it lets all stance feet of the rigid body share the load."""
+    toe_stiffness: float = 400.0
+    """Toe spring stiffness, N/m."""
+    toe_damping: float = 10.0
+    """Toe damping, N s/m."""
+    toe_mass_fraction: float = 0.1
+    """Share of each leg's mass carried by its toe (the foot sphere)."""
+    antenna_fold: float = 2.8
+    """Upper end of the sim antenna hinge's range, rad (above the design's limit, which
+    still bounds its commands): a probe pushed up and back by an edge folds over the head
+    instead of bracing the robot against the edge at its joint stop."""
+    antenna_travel: float = 0.9
+    """How far the sprung antenna can be pushed back along its axis, as a fraction of its
+    length (0.9: nearly all the way into the head, so it cannot brace the robot)."""
+    antenna_spring: float = 10.0
+    """Stiffness of the antenna's axial spring, N/m."""
+    antenna_preload: float = 3.0
+    """Axial force at which the antenna starts to give, N: above what probing the ground
+    with ``antenna_torque`` presses along it (so probe angles stay true), below the
+    robot's thrust (so a wedged probe cannot stop the robot)."""
     ground_friction: float = 1.0
 
     def __post_init__(self):
-        for name in ("timestep", "impratio", "solref_timeconst", "kp", "antenna_radius", "ground_friction"):
+        for name in ("timestep", "impratio", "solref_timeconst", "kp", "antenna_radius", "antenna_kp",
+                     "antenna_torque", "antenna_fold", "antenna_travel", "antenna_spring", "antenna_preload", "ground_friction",
+                     "toe_travel", "toe_stiffness"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise SimModelError(f"settings.{name} must be > 0, got {value}")
-        for name in ("kv", "armature", "damping"):
+        if not 0.0 < self.toe_mass_fraction < 1.0:
+            raise SimModelError(f"settings.toe_mass_fraction must be in (0, 1), got {self.toe_mass_fraction}")
+        for name in ("kv", "armature", "damping", "toe_damping"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise SimModelError(f"settings.{name} must be >= 0, got {value}")
+        if not self.antenna_travel < 1.0:
+            raise SimModelError(f"settings.antenna_travel must be < 1 (a fraction of the antenna "
+                                f"length), got {self.antenna_travel}")
         if self.solref_timeconst < 2 * self.timestep:
             raise SimModelError(f"settings.solref_timeconst must be >= 2 x timestep "
                                 f"({2 * self.timestep:g} s), got {self.solref_timeconst:g}")
@@ -82,6 +133,7 @@ def _defaults(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings) -
     robot = spec.add_default("robot", spec.default)
     robot.geom.contype, robot.geom.conaffinity, robot.geom.condim = 2, 1, 3
     robot.geom.friction = [design.mu, 0.005, 0.0001]
+    robot.geom.priority = ROBOT_PRIORITY
     robot.geom.solref = [settings.solref_timeconst, 1.0]
     robot.joint.armature = settings.armature
     robot.joint.damping = [settings.damping, 0.0, 0.0]     # MuJoCo 4: polynomial coefficients
@@ -106,19 +158,23 @@ def _axis(model, joint_id: int) -> np.ndarray:
     return np.asarray(model.joints[joint_id].extract().axis, float)
 
 
-def _add_hinge(body, spec, robot: RobotModel, joint_id: int, settings: SimSettings, classes) -> None:
+def _add_hinge(body, spec, robot: RobotModel, joint_id: int, settings: SimSettings, classes,
+               kp: float | None = None, torque: float | None = None, upper: float | None = None) -> None:
+    """A hinge with its position servo; ``upper`` widens the joint's range (not the servo's)."""
     model = robot.model
     name = model.names[joint_id]
     q = model.joints[joint_id].idx_q
     lo, hi = float(model.lowerPositionLimit[q]), float(model.upperPositionLimit[q])
     body.add_joint(default=classes["robot"], name=name, type=mujoco.mjtJoint.mjJNT_HINGE,
-                   axis=_axis(model, joint_id), range=[lo, hi], limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+                   axis=_axis(model, joint_id), range=[lo, max(hi, upper or hi)],
+                   limited=mujoco.mjtLimited.mjLIMITED_TRUE)
     act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-    act.set_to_position(kp=settings.kp, kv=settings.kv)
+    act.set_to_position(kp=settings.kp if kp is None else kp, kv=settings.kv)
     act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     act.ctrlrange = [lo, hi]
     act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-    act.forcerange = [-robot.design.stall_torque, robot.design.stall_torque]
+    limit = robot.design.stall_torque if torque is None else torque
+    act.forcerange = [-limit, limit]
 
 
 def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = SimSettings(),
@@ -157,13 +213,22 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
     ant_id = int(model.getJointId("antenna_pitch"))
     place = model.jointPlacements[ant_id]
     ant = root.add_body(name="antenna", pos=place.translation, quat=_quat(place.rotation))
-    _add_hinge(ant, spec, robot, ant_id, settings, classes)
+    _add_hinge(ant, spec, robot, ant_id, settings, classes, kp=settings.antenna_kp,
+               torque=settings.antenna_torque, upper=settings.antenna_fold)
+    ant.add_joint(default=classes["robot"], name=ANTENNA_SPRING, type=mujoco.mjtJoint.mjJNT_SLIDE,
+                  axis=[1.0, 0.0, 0.0], range=[-settings.antenna_travel * design.antenna.length, 0.0],
+                  limited=mujoco.mjtLimited.mjLIMITED_TRUE, stiffness=[settings.antenna_spring, 0.0, 0.0],
+                  springref=settings.antenna_preload / settings.antenna_spring, damping=[2.0, 0.0, 0.0])
     _add_inertial(ant, model.inertias[ant_id])
     ant.add_geom(default=classes["antenna"], name="antenna", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                  fromto=[0, 0, 0, design.antenna.length, 0, 0], size=[settings.antenna_radius, 0, 0])
     bodies[ant_id] = ant
-    # legs
+    # legs, each with a sprung toe (TOE_JOINTS); the springs are preloaded so that, with
+    # half the feet in stance, the robot stands at its design height
     droop = design.leg_droop
+    toes = {}
+    toe_preload = min(design.total_mass * 9.81 / design.n_segments / settings.toe_stiffness,
+                      settings.toe_travel)
     for k in range(1, design.n_segments + 1):
         segment = bodies[int(robot.segment_joint[k - 1])]
         for s, side in enumerate(SIDES):
@@ -172,22 +237,40 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
             leg = segment.add_body(name=f"leg_{k}_{side}", pos=place.translation, quat=_quat(place.rotation))
             _add_hinge(leg, spec, robot, sh_id, settings, classes)
             _add_hinge(leg, spec, robot, lift_id, settings, classes)
-            _add_inertial(leg, model.inertias[lift_id])
             sign = 1.0 if s == 0 else -1.0
-            centre = [0.0, sign * lg.length * np.cos(droop), -lg.length * np.sin(droop)]
+            centre = np.array([0.0, sign * lg.length * np.cos(droop), -lg.length * np.sin(droop)])
+            leg_inertia, toe_inertia = _split_toe(model.inertias[lift_id], centre, lg.foot_radius,
+                                                  settings.toe_mass_fraction)
+            _add_inertial(leg, leg_inertia)
             leg.add_geom(default=classes["leg"], name=f"leg_{k}_{side}", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                          fromto=[0, 0, 0, *centre], size=[0.4 * lg.foot_radius, 0, 0])
-            leg.add_geom(default=classes["foot"], name=f"foot_{k}_{side}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            toe = leg.add_body(name=f"toe_{k}_{side}")
+            toe.add_joint(default=classes["robot"], name=f"toe_{k}_{side}", type=mujoco.mjtJoint.mjJNT_SLIDE,
+                          axis=[0.0, 0.0, 1.0], range=[-settings.toe_travel, settings.toe_travel],
+                          limited=mujoco.mjtLimited.mjLIMITED_TRUE, stiffness=[settings.toe_stiffness, 0, 0],
+                          springref=-toe_preload, damping=[settings.toe_damping, 0.0, 0.0])
+            _add_inertial(toe, toe_inertia)
+            toe.add_geom(default=classes["foot"], name=f"foot_{k}_{side}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                          pos=centre, size=[lg.foot_radius, 0, 0])
             bodies[lift_id] = leg
+            toes[f"foot_{k}_{side}"] = toe
     # named frames as sites
     for frame in model.frames:
         if frame.type != pin.FrameType.OP_FRAME:
             continue
-        body = bodies[int(frame.parentJoint)]
+        body = toes.get(frame.name) or bodies[int(frame.parentJoint)]
         body.add_site(name=frame.name, pos=np.asarray(frame.placement.translation, float),
                       quat=_quat(frame.placement.rotation), size=[0.004, 0, 0])
     return root
+
+
+def _split_toe(leg: pin.Inertia, centre, radius: float, fraction: float):
+    """(leg without its toe, toe): a solid-sphere toe of ``fraction`` of the leg's mass at
+    ``centre``; the two sum exactly to ``leg`` (dynamic parameters are linear in mass)."""
+    m = fraction * float(leg.mass)
+    toe = pin.Inertia(m, np.asarray(centre, float), np.eye(3) * 0.4 * m * radius ** 2)
+    rest = pin.Inertia.FromDynamicParameters(leg.toDynamicParameters() - toe.toDynamicParameters())
+    return rest, toe
 
 
 def _quat(R: np.ndarray) -> list[float]:

@@ -17,10 +17,11 @@ pipe's exit).
 Names: everything added is named ``obstacle/<kind>/...`` (``add_to(..., name=...)``
 replaces ``<kind>``, so two obstacles can share a scene). Geoms have contype and
 conaffinity 1 (they touch the robot, contype 2 / conaffinity 1, and each other) and
-friction ``[friction, 0.005, 0.0001]``. MuJoCo combines a pair's friction by the max, so an
-obstacle friction below the robot's foot friction only matters with a higher geom
-``priority``: the metal beams of :class:`TwoBoxes` use priority 1 so their low friction
-is the one in effect.
+friction ``[friction, 0.005, 0.0001]``. The robot's geoms have priority 1
+(:data:`sim.mjcf.ROBOT_PRIORITY`), so against the robot the design's mu is in effect and
+an obstacle's ``friction`` governs its contacts with the ground and other pieces; the
+metal beams of :class:`TwoBoxes` have priority 2, so their low friction is the one the
+robot feels on them.
 
 Spec strings (CLI, sweep configs): ``parse_obstacle("box:0.15")``,
 ``parse_obstacle("cylinders:height=0.25,layers=nearest")``, ``parse_obstacle("two-boxes")``,
@@ -490,7 +491,7 @@ class TwoBoxes(_Obstacle):
     With ``beams`` the tops are covered by metal beams across the width (boxes of
     ``beam_width`` along x, ``beam_thickness`` high, about every ``beam_pitch``, the first
     flush with the near edge and the last with the far edge) with ``beam_friction`` and
-    geom priority 1 (so their low friction governs). ``far_x`` is the second box's far
+    geom priority 2 (so their low friction governs, even against the robot). ``far_x`` is the second box's far
     face; ``details`` holds each box's ``near_x``/``far_x``/``height`` (``boxes``).
     """
 
@@ -543,7 +544,7 @@ class TwoBoxes(_Obstacle):
             if self.beams:
                 for j, off in enumerate(self.beam_offsets()):
                     b.geom(f"{label}/beam_{j}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                           friction=self.beam_friction, rgba=_METAL, priority=1,
+                           friction=self.beam_friction, rgba=_METAL, priority=2,
                            size=[self.beam_width / 2, self.width / 2, self.beam_thickness / 2],
                            pos=[near + off, 0.0, h - self.beam_thickness / 2])
             boxes.append({"near_x": near, "far_x": near + self.length, "height": h})

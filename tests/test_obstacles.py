@@ -193,7 +193,7 @@ def test_two_boxes_geometry():
         assert xs[0] - half == pytest.approx(box["near_x"]) and xs[-1] + half == pytest.approx(box["far_x"])
         for n in beams:
             g = gid(model, n)
-            assert model.geom_friction[g, 0] == pytest.approx(0.3) and model.geom_priority[g] == 1
+            assert model.geom_friction[g, 0] == pytest.approx(0.3) and model.geom_priority[g] == 2
     nobeams = scene(TwoBoxes(beams=False, gap=0.0))[3]
     assert nobeams.details["boxes"][1]["near_x"] == pytest.approx(X0 + 0.45) and len(nobeams.geoms) == 2
 
