@@ -66,3 +66,36 @@ def test_the_replay_cli_offers_exactly_the_controllers_there_are():
     from controller import CONTROLLER_NAMES
     from controller.cli import CONTROLLERS
     assert tuple(CONTROLLERS) == CONTROLLER_NAMES
+
+
+def test_every_segment_keeps_its_stance_feet_down_on_flat_ground(walk):
+    """The sprung toes let all stance feet of the rigid body share the load: no segment
+    looks floating (duty factor < 0.2) to the feedback controller on flat ground."""
+    duty = np.array([row for row in walk.log.decisions()["duty"][-4:]])
+    assert np.all(duty > 0.3), duty
+
+
+def test_robot_friction_is_the_designs_mu_on_the_ground(paper):
+    import dataclasses
+
+    import mujoco
+
+    from sim.mjcf import compile_model, scene_spec
+    slippery = dataclasses.replace(paper, mu=0.3)
+    spec, _ = scene_spec(slippery)
+    model = compile_model(spec)
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=50)
+    feet = [c for c in data.contact[:data.ncon] if "foot" in (model.geom(c.geom1).name + model.geom(c.geom2).name)]
+    assert feet and all(c.friction[0] == pytest.approx(0.3) for c in feet)
+
+
+@pytest.mark.parametrize("height, passes", [(0.05, True), (0.10, False)])
+def test_open_loop_without_vertical_wave_climbs_5cm_not_10cm(paper, height, passes):
+    """The paper's section IV-A, one seed each (benchmarks/reproduce_open_loop.py runs
+    every case over several seeds)."""
+    from sim.obstacles import Box
+    result = run_trial(TrialConfig(paper, Box(height=height), controller="open-loop-flat", cycles=10))
+    assert result.success is passes, (result.outcome, result.series.head[-1])
+    if not passes:
+        assert result.outcome == "stuck"
