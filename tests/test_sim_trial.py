@@ -99,3 +99,11 @@ def test_open_loop_without_vertical_wave_climbs_5cm_not_10cm(paper, height, pass
     assert result.success is passes, (result.outcome, result.series.head[-1])
     if not passes:
         assert result.outcome == "stuck"
+
+
+def test_pgs_walks_the_same_trajectory_as_newton(paper, walk):
+    from sim.mjcf import SimSettings
+    newton = run_trial(TrialConfig(paper, None, controller="open-loop", cycles=2,
+                                   settings=SimSettings(solver="Newton")))
+    assert walk.config.settings.solver == "PGS"
+    assert np.allclose(newton.series.centre[-1], walk.series.centre[-1], atol=0.01)
