@@ -195,6 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from controller.cli import add_replay_parser     # numpy-only; the work loads when it runs
     add_replay_parser(sub)
+    from sim.cli import add_sim_parser               # stdlib-only; MuJoCo loads when it runs
+    add_sim_parser(sub)
     return parser
 
 

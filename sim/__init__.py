@@ -4,20 +4,40 @@ The robot is built from the same design (and Pinocchio model) as the bounds
 (:mod:`sim.mjcf`); contact forces become raw sensor counts (:mod:`sim.sensors`), so
 the controllers of :mod:`controller` run unchanged through :class:`sim.plant.SimPlant`;
 obstacles of the paper's experiments are in :mod:`sim.obstacles`; a trial with the
-paper's protocol is :func:`sim.trial.run_trial`.
+paper's protocol is :func:`sim.trial.run_trial`; :func:`sim.video.record_video` renders
+one to mp4 and :mod:`sim.cli` is ``climbcap sim``.
+
+The names below load on first use (``from sim import run_trial`` imports
+:mod:`sim.trial` then), so ``import sim.cli`` (the ``climbcap`` command line) does not
+pay for MuJoCo, Pinocchio and SciPy until a simulation runs.
 """
 
-from .mjcf import ROBOT_ROOT, SimModelError, SimSettings, compile_model, robot_spec, scene_spec
-from .obstacles import (OBSTACLES, Box, BundledCylinders, CylinderPile, ObstacleError, ObstacleInfo,
-                        PipeWithRocks, TwoBoxes, parse_obstacle)
-from .plant import SimPlant
-from .sensors import CapacitanceModel, FsrModel, SensorSynthesizer, geom_normal_forces
-from .trial import CONTROLLERS, TimeSeries, TrialConfig, TrialResult, make_controller, run_trial
+from __future__ import annotations
 
-__all__ = [
-    "ROBOT_ROOT", "SimModelError", "SimSettings", "compile_model", "robot_spec", "scene_spec",
-    "OBSTACLES", "Box", "BundledCylinders", "CylinderPile", "ObstacleError", "ObstacleInfo",
-    "PipeWithRocks", "TwoBoxes", "parse_obstacle", "SimPlant",
-    "CapacitanceModel", "FsrModel", "SensorSynthesizer", "geom_normal_forces",
-    "CONTROLLERS", "TimeSeries", "TrialConfig", "TrialResult", "make_controller", "run_trial",
-]
+import importlib
+
+_EXPORTS = {
+    "mjcf": ("ROBOT_ROOT", "SimModelError", "SimSettings", "compile_model", "robot_spec", "scene_spec"),
+    "obstacles": ("OBSTACLES", "Box", "BundledCylinders", "CylinderPile", "ObstacleError", "ObstacleInfo",
+                  "PipeWithRocks", "TwoBoxes", "parse_obstacle"),
+    "plant": ("SimPlant",),
+    "sensors": ("CapacitanceModel", "FsrModel", "SensorSynthesizer", "geom_normal_forces"),
+    "trial": ("CONTROLLERS", "TimeSeries", "TrialConfig", "TrialResult", "make_controller", "run_trial"),
+    "video": ("VideoError", "record_video"),
+}
+_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = [name for names in _EXPORTS.values() for name in names]
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

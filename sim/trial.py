@@ -35,7 +35,7 @@ from controller import make_controller
 from .mjcf import SimSettings, compile_model, scene_spec
 from .plant import SimPlant
 
-__all__ = ["TrialConfig", "TrialResult", "TimeSeries", "run_trial", "make_controller", "CONTROLLERS"]
+__all__ = ["TrialConfig", "TrialResult", "TimeSeries", "run_trial", "control_ticks", "make_controller", "CONTROLLERS"]
 
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
@@ -120,6 +120,14 @@ class TrialResult:
         return self.speed() / length
 
 
+def control_ticks(config: TrialConfig, timestep: float) -> tuple[int, int]:
+    """(MuJoCo steps per control tick, control ticks in the trial) for a ``timestep`` s
+    model. The tick count is rounded before the ceiling, so 0.1 cycles of 3 s at 100 Hz
+    is 30 ticks, not 31."""
+    steps = max(1, int(round(1.0 / (config.control_rate * timestep))))
+    return steps, int(math.ceil(round(config.cycles * config.gait.period / (steps * timestep), 9)))
+
+
 def _diverged(model, data) -> str:
     if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
         return "NaN in the state"
@@ -148,8 +156,7 @@ def run_trial(config: TrialConfig, observer=None) -> TrialResult:
     data = mujoco.MjData(model)
     plant = SimPlant(model, data, design, config.gait.period, rng=rng)
     controller = make_controller(config.controller, design, config.gait)
-    steps_per_tick = max(1, int(round(1.0 / (config.control_rate * model.opt.timestep))))
-    ticks = int(math.ceil(config.cycles * config.gait.period / (steps_per_tick * model.opt.timestep)))
+    steps_per_tick, ticks = control_ticks(config, model.opt.timestep)
     head_site = model.site("head_joint").id
     segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
     times, heads, centres = [], [], []

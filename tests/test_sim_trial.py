@@ -107,3 +107,9 @@ def test_pgs_walks_the_same_trajectory_as_newton(paper, walk):
                                    settings=SimSettings(solver="Newton")))
     assert walk.config.settings.solver == "PGS"
     assert np.allclose(newton.series.centre[-1], walk.series.centre[-1], atol=0.01)
+
+
+def test_tick_count_is_not_inflated_by_rounding(paper):
+    from sim.trial import control_ticks
+    assert control_ticks(TrialConfig(paper, None, cycles=0.1), 0.002) == (5, 30)
+    assert control_ticks(TrialConfig(paper, None, cycles=14), 0.002) == (5, 4200)

@@ -1,0 +1,449 @@
+"""``climbcap sim``: one simulated climbing trial (the paper's protocol, :mod:`sim.trial`).
+
+Registered by :func:`climbcap.cli.build_parser` through :func:`add_sim_parser`. This
+module imports only the standard library at load time (``sim/__init__`` loads its names
+lazily); MuJoCo and the rest load when the command runs, so ``climbcap --help`` stays fast.
+
+Every bad value (obstacle, number, controller, output path, no display for ``--view``)
+is a :class:`climbcap.errors.ClimbcapError`: exit status 2 and one line on stderr, found
+before the trial runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+__all__ = ["add_sim_parser", "CONTROLLERS", "HEIGHT_FIELDS"]
+
+CONTROLLERS = {
+    "feedback": "the paper's tactile feedback controller (head and pitch-down laws); "
+                "ignores --vertical-wave",
+    "open-loop": "the wave templates only: without --vertical-wave A_v = 0 (runs "
+                 "open-loop-flat), with it the vertical wave (runs open-loop)",
+}
+
+HEIGHT_FIELDS = {"box": "height", "cylinders": "height", "pile": "max_height"}
+"""The parameter ``--height`` sets, by obstacle kind."""
+_NO_HEIGHT = {
+    "two-boxes": "two-boxes has two heights, first and second: set them in the spec, e.g. "
+                 "--obstacle two-boxes:first=0.15,second=0.13",
+    "pipe": "pipe has no height parameter (it is a pipe of inner radius 'radius' with rocks "
+            "of 'rock_size'): drop --height or set them in the spec, e.g. --obstacle pipe:radius=0.25",
+}
+DEFAULT_OBSTACLE = "box"
+DEFAULT_HEIGHT = 0.10
+DEFAULT_CYCLES = 10.0
+_FLAT = ("none", "flat")
+
+_DESCRIPTION = """\
+Run one climbing trial in MuJoCo with the paper's protocol: the robot (the design, built
+from the same Pinocchio model as the bounds) starts with its antenna tip 5 cm before the
+obstacle's near face at x = 0 and walks toward +x for --cycles gait cycles (3 s each)
+under a controller that reads simulated FSR and capacitance counts. Prints the outcome,
+the time to success, the highest head height, where the head ended vs the obstacle's
+far edge, the speed, and the wall time; --plot, --video and --view show the trial."""
+
+_EPILOG = """\
+obstacles (--obstacle NAME or a spec string NAME:PARAMS, see sim/obstacles.py):
+  box        the paper's box, 45 cm long; --height sets height (default 0.10 m)
+  cylinders  bundled tubes, 9 cm, stacked; --height sets height (the layers fit below it)
+  two-boxes  two boxes with metal beams; heights first=0.15, second=0.13 (no --height)
+  pile       a heap of free cylinders; --height sets max_height (default 0.2 m)
+  pipe       a pipe with rocks (no --height)
+  none, flat flat ground
+  e.g. --obstacle box:0.15, --obstacle "cylinders:height=0.25,layers=nearest",
+       --obstacle "pile:piece_length=uniform(0.05,0.15)"
+
+controllers (--controller):
+{controllers}
+
+outcomes:
+  success   the head fully passed the far side (the head joint beyond the obstacle's
+            far edge), with the time it happened; the trial stops there
+  stuck     no success, and the robot's centre advanced less than 1 cm over the last cycle
+  timeout   no success, but still moving at the end
+  diverged  the simulation broke down (NaN, a MuJoCo warning, runaway motion); not a
+            failure of the robot
+  walked    flat ground (no obstacle to climb)
+
+The summary prints cm; --json gives SI units (m, s, rad). Bad input exits with status 2
+and one line on stderr, before the trial runs."""
+
+
+def add_sim_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``sim`` command to ``subparsers`` (from ``add_subparsers``)."""
+    import textwrap
+    controllers = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:10} ",
+                                          subsequent_indent=" " * 13, break_on_hyphens=False)
+                            for name, text in CONTROLLERS.items())
+    p = subparsers.add_parser(
+        "sim", help="simulate one climbing trial (MuJoCo)",
+        description=_DESCRIPTION, epilog=_EPILOG.format(controllers=controllers),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--design", metavar="DESIGN",
+                   help="design file (TOML) or built-in preset name; default: the paper's robot "
+                        "(preset 'paper'); the file's [gait] table, if any, is the gait")
+    p.add_argument("--obstacle", metavar="SPEC", default=DEFAULT_OBSTACLE,
+                   help="obstacle kind or spec string (see below), or none/flat for flat ground "
+                        f"(default: {DEFAULT_OBSTACLE})")
+    p.add_argument("--height", metavar="M",
+                   help="the obstacle's height, m (box, cylinders: height; pile: max_height; "
+                        f"default {DEFAULT_HEIGHT:g} where the kind needs one)")
+    p.add_argument("--controller", metavar="NAME", default="feedback",
+                   help="feedback or open-loop (default: feedback)")
+    p.add_argument("--vertical-wave", action="store_true",
+                   help="open-loop with the vertical body wave (A_v, controller open-loop); "
+                        "without it open-loop runs with A_v = 0 (open-loop-flat); feedback "
+                        "ignores it")
+    p.add_argument("--vertical-amplitude", metavar="RAD",
+                   help="A_v, the vertical wave's amplitude, rad (default: the gait's, pi/9 "
+                        "for the paper's)")
+    p.add_argument("--cycles", metavar="N", default=str(DEFAULT_CYCLES),
+                   help=f"gait cycles to run, 3 s each (default {DEFAULT_CYCLES:g}, the paper's "
+                        "open-loop protocol)")
+    p.add_argument("--seed", metavar="S", default="0",
+                   help="random seed (obstacle draws, start, sensor noise; default 0)")
+    p.add_argument("--start-offset", metavar="M", default="0",
+                   help="extra distance to the obstacle (+) or overlap (-) at the start, m, "
+                        "added to the 5 cm gap (default 0)")
+    p.add_argument("--yaw", metavar="RAD", default="0", help="initial heading, rad (default 0)")
+    p.add_argument("--plot", metavar="PNG",
+                   help="save the Fig. 5 style displacement plot there and the Fig. 8 style "
+                        "decision plot next to it (NAME_decisions.png); .png, .pdf, .svg ...")
+    p.add_argument("--video", metavar="MP4",
+                   help="record the trial offscreen to an H.264 mp4 (30 fps, 640 x 480; "
+                        "headless needs MUJOCO_GL=egl or osmesa, egl is the default)")
+    p.add_argument("--json", action="store_true",
+                   help="print the summary as JSON (SI units: m, s, rad)")
+    p.add_argument("--view", action="store_true",
+                   help="watch the trial live in MuJoCo's viewer, in real time (needs a "
+                        "display; mouse perturbations act on the robot)")
+    p.set_defaults(func=_cmd_sim)
+    return p
+
+
+# ------------------------------------------------------------------ input checks
+def _error(message: str):
+    from climbcap.errors import ClimbcapError
+    return ClimbcapError(message)
+
+
+def _number(flag: str, text, *, low: float | None = None, inclusive: bool = False,
+            unit: str = "") -> float:
+    rule = ""
+    if low is not None:
+        rule = f" {'>=' if inclusive else '>'} {low:g}{' ' + unit if unit else ''}"
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        value = math.nan
+    ok = math.isfinite(value) and (low is None or (value >= low if inclusive else value > low))
+    if not ok:
+        raise _error(f"{flag} must be a finite number{rule}, got {text!r}")
+    return value
+
+
+def _seed(text) -> int:
+    try:
+        value = int(text)
+    except (TypeError, ValueError):
+        value = -1
+    if value < 0:
+        raise _error(f"--seed must be an integer >= 0, got {text!r}")
+    return value
+
+
+def _sets_param(cls, rest: str, spec: str, name: str) -> bool:
+    """Whether the PARAMS part of a spec string sets parameter ``name`` (by key or position)."""
+    from .obstacles import _split_params
+    if not rest.strip():
+        return False
+    position = cls.parameters().index(name)
+    for i, item in enumerate(_split_params(rest, spec)):
+        if "=" in item.split("(")[0]:
+            if item.partition("=")[0].strip() == name:
+                return True
+        elif i == position:
+            return True
+    return False
+
+
+def _obstacle(spec: str, height_text):
+    """(obstacle or None, its canonical spec string) from ``--obstacle`` and ``--height``."""
+    from .obstacles import OBSTACLES, ObstacleError, parse_obstacle
+    text = spec.strip()
+    name, sep, rest = text.partition(":")
+    kind = name.strip().lower()
+    if kind in _FLAT:
+        if sep:
+            raise ObstacleError("--obstacle", f"{kind} (flat ground) takes no parameters, got {spec!r}", spec)
+        if height_text is not None:
+            raise _error(f"--height needs an obstacle, but --obstacle {kind} is flat ground")
+        return None, None
+    if kind not in OBSTACLES:
+        raise ObstacleError("--obstacle", f"{kind!r} is not a known obstacle; known: "
+                            f"{', '.join(OBSTACLES)}, or none (flat ground)", spec)
+    cls = OBSTACLES[kind]
+    field = HEIGHT_FIELDS.get(kind)
+    if height_text is not None:
+        if field is None:
+            raise _error(f"--height: {_NO_HEIGHT.get(kind, f'{kind} has no height parameter')}")
+        height = _number("--height", height_text, low=0.0, unit="m")
+        if _sets_param(cls, rest, text, field):
+            raise _error(f"--height {height_text} and --obstacle {spec!r} both set {kind}.{field}; "
+                         f"give one of them")
+    else:
+        import dataclasses
+        default = next(f.default for f in dataclasses.fields(cls) if f.name == field) if field else None
+        needs = field is not None and default is dataclasses.MISSING
+        if not needs or _sets_param(cls, rest, text, field):
+            obstacle = parse_obstacle(text)
+            return obstacle, obstacle.to_spec()
+        height = DEFAULT_HEIGHT
+    extra = f"{field}={height!r}"
+    obstacle = parse_obstacle(f"{name}:{rest},{extra}" if sep and rest.strip() else f"{name}:{extra}")
+    return obstacle, obstacle.to_spec()
+
+
+def _controller(args) -> str:
+    name = args.controller.strip().lower()
+    if name == "feedback":
+        return "feedback"
+    if name == "open-loop":
+        return "open-loop" if args.vertical_wave else "open-loop-flat"
+    hint = " (open-loop without --vertical-wave runs it)" if name == "open-loop-flat" else ""
+    raise _error(f"--controller must be feedback or open-loop, got {args.controller!r}{hint}")
+
+
+def _check_plot_path(path: str):
+    from pathlib import Path
+
+    from matplotlib.backend_bases import FigureCanvasBase
+    p = Path(path)
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    if p.suffix.lower().lstrip(".") not in kinds:
+        raise _error(f"{p}: --plot needs an image file name ending in one of "
+                     f"{', '.join('.' + k for k in sorted(kinds))}, e.g. trial.png")
+    decisions = p.with_name(f"{p.stem}_decisions{p.suffix}")
+    for q in (p, decisions):
+        if q.is_dir():
+            raise _error(f"{q}: is a directory")
+    parent = p.parent
+    if not parent.is_dir():
+        raise _error(f"{p}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK) or any(q.exists() and not os.access(q, os.W_OK)
+                                                      for q in (p, decisions)):
+        raise _error(f"{p}: not writable")
+    return p, decisions
+
+
+def _has_display() -> bool:
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _import_mujoco():
+    """Import MuJoCo; a broken ``MUJOCO_GL`` (it is read at import) is a one-line error."""
+    try:
+        import mujoco  # noqa: F401
+    except Exception as exc:  # noqa: BLE001 - MuJoCo's GL set-up fails with many types
+        gl = os.environ.get("MUJOCO_GL")
+        if not gl:
+            raise
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise _error(f"MuJoCo cannot load its OpenGL backend MUJOCO_GL={gl!r} ({reason}); "
+                     f"set MUJOCO_GL=egl (headless GPU) or osmesa (software, needs libOSMesa), "
+                     f"or unset it") from None
+
+
+# ------------------------------------------------------------------ viewer
+class _ViewerClosed(Exception):
+    pass
+
+
+class _Viewer:
+    """Observer that shows the trial in ``mujoco.viewer``'s passive viewer, in real time."""
+
+    def __init__(self):
+        self.viewer = None
+
+    def __call__(self, model, data):
+        if self.viewer is None:
+            import mujoco.viewer
+            self.viewer = mujoco.viewer.launch_passive(model, data)
+            self.wall0, self.sim0 = time.perf_counter(), data.time
+        if not self.viewer.is_running():
+            raise _ViewerClosed(data.time)
+        self.viewer.sync()
+        ahead = (data.time - self.sim0) - (time.perf_counter() - self.wall0)
+        if ahead > 0:
+            time.sleep(ahead)
+
+    def wait(self):
+        if self.viewer is None:
+            return
+        print("trial finished; close the viewer window to exit", file=sys.stderr)
+        while self.viewer.is_running():
+            time.sleep(0.05)
+        self.viewer.close()
+
+
+# ------------------------------------------------------------------ output
+def _summary(result, obstacle_spec: str | None, wall: float, plots, video) -> dict:
+    import numpy as np
+    config = result.config
+    s = result.series
+    duration = float(s.time[-1]) if len(s.time) else 0.0
+    moved = len(s.time) >= 2 and s.time[-1] > s.time[0]
+    decisions = result.log.decisions() if len(result.log) else {}
+    branches = decisions.get("branch", np.zeros(0))
+    vertical = 0.0 if config.controller == "open-loop-flat" else config.gait.vertical_amplitude
+    return {
+        "outcome": result.outcome,
+        "reason": result.reason,
+        "success": result.success,
+        "time_to_success_s": result.time_to_success,
+        "design": config.design.name,
+        "n_segments": config.design.n_segments,
+        "obstacle": obstacle_spec,
+        "top_height_m": result.top_height,
+        "far_x_m": result.far_x,
+        "controller": config.controller,
+        "vertical_amplitude_rad": vertical,
+        "cycles": config.cycles,
+        "seed": config.seed,
+        "start_offset_m": config.start_offset,
+        "yaw_rad": config.yaw,
+        "control_rate_hz": config.control_rate,
+        "duration_s": duration,
+        "ticks": int(len(s.time)),
+        "max_head_height_m": result.max_head_height() if len(s.time) else None,
+        "final_head_m": s.head[-1].tolist() if len(s.time) else None,
+        "final_centre_m": s.centre[-1].tolist() if len(s.time) else None,
+        "head_past_far_edge": result.head_past_far_edge(),
+        "forward_displacement_m": float(s.forward_displacement()[-1]) if len(s.time) else 0.0,
+        "speed_m_per_cycle": result.speed() if moved else None,
+        "body_lengths_per_cycle": result.body_lengths_per_cycle() if moved else None,
+        "decisions": int(len(branches)),
+        "head_branches": {str(b): int(n) for b, n in zip(*np.unique(branches, return_counts=True))},
+        "wall_time_s": wall,
+        "real_time_factor": duration / wall if wall > 0 else None,
+        "versions": dict(result.versions),
+        "plot": [str(p) for p in plots] if plots else None,
+        "video": str(video) if video else None,
+    }
+
+
+def _cm(x) -> str:
+    return "n/a" if x is None else f"{100 * x:.2f} cm"
+
+
+def _format(s: dict) -> str:
+    where = "flat ground" if s["obstacle"] is None else s["obstacle"]
+    outcome = {
+        "success": f"success at {s['time_to_success_s']:.2f} s (head past the far edge)"
+        if s["time_to_success_s"] is not None else "success",
+        "stuck": "stuck (the centre advanced < 1 cm over the last gait cycle)",
+        "timeout": "timeout (no success, still moving at the end)",
+        "diverged": f"diverged ({s['reason'] or 'simulation broke down'}): not a result",
+        "walked": "walked (flat ground)",
+    }.get(s["outcome"], s["outcome"])
+    lines = [
+        f"sim: {s['controller']} controller on design \"{s['design']}\" ({s['n_segments']} segments), "
+        f"{where}, {s['cycles']:g} cycle{'' if s['cycles'] == 1 else 's'}, seed {s['seed']}",
+        f"  outcome          {outcome}",
+    ]
+    top = f" (obstacle top {_cm(s['top_height_m'])})" if s["top_height_m"] is not None else ""
+    lines.append(f"  max head height  {_cm(s['max_head_height_m'])}{top}")
+    head_x = s["final_head_m"][0] if s["final_head_m"] else None
+    far = f" (far edge {_cm(s['far_x_m'])})" if s["far_x_m"] is not None else ""
+    lines.append(f"  final head x     {_cm(head_x)}{far}")
+    if s["body_lengths_per_cycle"] is not None:
+        lines.append(f"  speed            {s['body_lengths_per_cycle']:.3f} body lengths per cycle "
+                     f"({_cm(s['speed_m_per_cycle'])} per cycle)")
+    else:
+        lines.append("  speed            n/a (too short)")
+    rtf = f", {s['real_time_factor']:.1f}x real time" if s["real_time_factor"] else ""
+    lines.append(f"  simulated        {s['duration_s']:.2f} s in {s['wall_time_s']:.2f} s wall{rtf}")
+    return "\n".join(lines)
+
+
+def _cmd_sim(args) -> int:
+    import json
+
+    video_path = None
+    if args.video is not None:
+        from .video import check_video_path     # first: it picks MUJOCO_GL before MuJoCo loads
+        video_path = check_video_path(args.video)
+    _import_mujoco()
+    from climbcap.cli import _jsonable, _load
+    from controller import CONTROLLER_NAMES
+
+    from .trial import START_GAP, TrialConfig, run_trial
+
+    # every check before the trial runs
+    obstacle, obstacle_spec = _obstacle(args.obstacle, args.height)
+    controller = _controller(args)
+    assert controller in CONTROLLER_NAMES
+    cycles = _number("--cycles", args.cycles, low=0.0)
+    seed = _seed(args.seed)
+    start_offset = _number("--start-offset", args.start_offset, unit="m")
+    if obstacle is not None and start_offset <= -START_GAP:
+        raise _error(f"--start-offset must be > {-START_GAP:g} m (the antenna tip would start at or "
+                     f"inside the obstacle's near face), got {args.start_offset!r}")
+    yaw = _number("--yaw", args.yaw, unit="rad")
+    design, gait = _load(args.design)
+    if args.vertical_amplitude is not None:
+        if controller == "open-loop-flat":
+            raise _error("--vertical-amplitude has no effect with --controller open-loop without "
+                         "--vertical-wave (A_v = 0); add --vertical-wave")
+        gait = gait.replace(vertical_amplitude=_number("--vertical-amplitude", args.vertical_amplitude,
+                                                       low=0.0, inclusive=True, unit="rad"))
+    plots = _check_plot_path(args.plot) if args.plot is not None else None
+    if args.view and not _has_display():
+        raise _error("--view needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; "
+                     "record the trial with --video out.mp4 instead")
+    try:
+        config = TrialConfig(design, obstacle, controller=controller, gait=gait, cycles=cycles,
+                             seed=seed, start_offset=start_offset, yaw=yaw)
+    except ValueError as exc:
+        raise _error(str(exc)) from None
+
+    viewer = _Viewer() if args.view else None
+    start = time.perf_counter()
+    try:
+        if video_path is not None:
+            from .video import record_video
+            result = record_video(config, video_path, progress=sys.stderr.isatty(), observer=viewer)
+        else:
+            result = run_trial(config, observer=viewer)
+    except _ViewerClosed as closed:
+        viewer.viewer.close()
+        print(f"viewer closed at t = {closed.args[0]:.2f} s; no result", file=sys.stderr)
+        return 0
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - start
+    if video_path is not None:
+        print(f"wrote {video_path}", file=sys.stderr)
+    if plots:
+        from .plots import plot_decisions, plot_displacement, save
+        displacement, decisions = plots
+        save(plot_displacement([result]), displacement)
+        save(plot_decisions(result.log, result.series), decisions)
+        print(f"wrote {displacement} and {decisions}", file=sys.stderr)
+    summary = _summary(result, obstacle_spec, wall, plots, video_path)
+    if args.json:
+        print(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
+    else:
+        print(_format(summary))
+    if viewer is not None:
+        viewer.wait()
+    return 0
+
