@@ -49,6 +49,8 @@ __all__ = ["ANTENNA_SPRING", "TOE_PREFIX", "ROBOT_PRIORITY", "SimSettings", "Sim
 
 ROBOT_ROOT = "segment_1"
 """Name of the robot's root (head) body."""
+ANTENNA_TIP_GEOM = "antenna_tip"
+"""The antenna's contact geom with ``antenna_contact="tip"``."""
 ANTENNA_SPRING = "antenna_spring"
 """Passive slide joint along the antenna (sim only; 0 = fully out, as in Pinocchio)."""
 TOE_PREFIX = "toe_"
@@ -102,6 +104,9 @@ class SimSettings:
     """Toe damping, N s/m."""
     toe_mass_fraction: float = 0.1
     """Share of each leg's mass carried by its toe (the foot sphere)."""
+    antenna_contact: str = "tip"
+    """Which part of the antenna touches the world: "tip" (a sphere at the tip; the shaft
+    is visual only) or "shaft" (the whole capsule)."""
     antenna_fold: float = 2.8
     """Upper end of the sim antenna hinge's range, rad (above the design's limit, which
     still bounds its commands): a probe pushed up and back by an edge folds over the head
@@ -126,6 +131,8 @@ class SimSettings:
                 raise SimModelError(f"settings.{name} must be > 0, got {value}")
         if self.solver not in _SOLVERS:
             raise SimModelError(f"settings.solver must be one of {', '.join(_SOLVERS)}, got {self.solver!r}")
+        if self.antenna_contact not in ("tip", "shaft"):
+            raise SimModelError(f"settings.antenna_contact must be 'tip' or 'shaft', got {self.antenna_contact!r}")
         if not 0.0 < self.toe_mass_fraction < 1.0:
             raise SimModelError(f"settings.toe_mass_fraction must be in (0, 1), got {self.toe_mass_fraction}")
         for name in ("kv", "armature", "damping", "toe_damping"):
@@ -231,8 +238,12 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
                   limited=mujoco.mjtLimited.mjLIMITED_TRUE, stiffness=[settings.antenna_spring, 0.0, 0.0],
                   springref=settings.antenna_preload / settings.antenna_spring, damping=[2.0, 0.0, 0.0])
     _add_inertial(ant, model.inertias[ant_id])
-    ant.add_geom(default=classes["antenna"], name="antenna", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                 fromto=[0, 0, 0, design.antenna.length, 0, 0], size=[settings.antenna_radius, 0, 0])
+    shaft = ant.add_geom(default=classes["antenna"], name="antenna", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                         fromto=[0, 0, 0, design.antenna.length, 0, 0], size=[settings.antenna_radius, 0, 0])
+    if settings.antenna_contact == "tip":
+        shaft.contype = shaft.conaffinity = 0
+        ant.add_geom(default=classes["antenna"], name=ANTENNA_TIP_GEOM, type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                     pos=[design.antenna.length, 0, 0], size=[2.0 * settings.antenna_radius, 0, 0])
     bodies[ant_id] = ant
     # legs, each with a sprung toe (TOE_JOINTS); the springs are preloaded so that, with
     # half the feet in stance, the robot stands at its design height

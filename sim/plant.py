@@ -33,7 +33,9 @@ class SimPlant:
         self._ctrl = np.array([model.actuator(n).id for n in names])
         feet = [model.geom(f"foot_{k}_{s}").id for k in range(1, design.n_segments + 1)
                 for s in ("left", "right")]
-        self.sensors = SensorSynthesizer(model, [model.geom("antenna").id], feet, rng=rng)
+        antenna_body = model.body("antenna").id
+        antenna = [g for g in range(model.ngeom) if model.geom_bodyid[g] == antenna_body]
+        self.sensors = SensorSynthesizer(model, antenna, feet, rng=rng)
 
     def read(self) -> SensorFrame:
         """The current sensor frame. It is built without :meth:`SensorFrame.checked`: the
