@@ -98,8 +98,12 @@ class SimSettings:
     toe_travel: float = 0.015
     """Half-range of each foot's sprung toe slide, m (the paper's toe "has a slight range
     of linear motion"); it lets all stance feet of the rigid body share the load."""
-    toe_stiffness: float = 400.0
-    """Toe spring stiffness, N/m."""
+    toe_stiffness: float = 2000.0
+    """Toe spring stiffness, N/m. Softer toes keep more stance feet down on flat ground
+    (400 N/m: every segment's duty factor about 0.55) but let a segment sag and tilt
+    under the head-raise torque, which biases the antenna estimate (it assumes segment 2
+    level); 2000 N/m keeps every duty factor above 0.3 and climbs the 15 cm box with the
+    feedback controller in 4 of 6 seeds (0 of 6 at 400 and 1000 N/m)."""
     toe_damping: float = 10.0
     """Toe damping, N s/m."""
     toe_mass_fraction: float = 0.1
