@@ -1,4 +1,5 @@
-"""Compiled inner loops (numba) of the resting pose and the support-polygon margin.
+"""Compiled inner loops (numba): the resting pose, the support-polygon margin, and the
+gait template at one phase (a controller evaluates it at every tick).
 
 Both are small per-sample walks (a few dozen points) that numpy can only express as
 many tiny array operations; here they run as plain loops. The algorithms are described
@@ -204,4 +205,30 @@ def margins(points, mask, com, tol):
                 k = (j + 1) % h
                 best = min(best, _segment_distance(cx, cy, hx[j], hy[j], hx[k], hy[k]))
             out[s, c] = -best
+    return out
+
+
+@njit(cache=True)
+def gait_vector(phase, yaw_offset, pitch_offset, leg_offset, yaw_amplitude, vertical_amplitude,
+                leg_amplitude, lift_amplitude, duty_factor):
+    """Joint vector (yaw, pitch, shoulder, lift, antenna = 0) of the wave templates at one
+    phase; the formulas of :meth:`climbcap.gait.GaitTemplate.pose`."""
+    n_yaw, n_pitch, n_legs = yaw_offset.size, pitch_offset.size, leg_offset.size
+    out = np.zeros(n_yaw + n_pitch + 2 * n_legs + 1)
+    for i in range(n_yaw):
+        out[i] = yaw_amplitude * math.cos(phase + yaw_offset[i])
+    for i in range(n_pitch):
+        out[n_yaw + i] = vertical_amplitude * math.cos(2.0 * phase + pitch_offset[i])
+    two_pi = 2.0 * math.pi
+    stance_end = two_pi * duty_factor
+    swing_len = two_pi * (1.0 - duty_factor)
+    base = n_yaw + n_pitch
+    for i in range(n_legs):
+        phi = (phase + leg_offset[i]) % two_pi
+        if phi < stance_end:
+            out[base + i] = leg_amplitude * math.cos(phi / (2.0 * duty_factor))
+        else:
+            progress = (phi - stance_end) / swing_len
+            out[base + i] = -leg_amplitude * math.cos(math.pi * progress)
+            out[base + n_legs + i] = lift_amplitude * math.sin(math.pi * progress)
     return out

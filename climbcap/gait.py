@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels import gait_vector
 from .design import _number, _non_negative, _positive, _set
 from .errors import DesignError
 
@@ -128,9 +129,6 @@ class GaitTemplate:
         self._leg_offset = np.stack([base + left, base + right], axis=1)  # (N, 2)
         self._leg_offset_flat = self._leg_offset.reshape(-1)
         self._yaw_sign = -1.0 if gait.mirror else 1.0
-        self._yaw_offset_list = self._yaw_offset.tolist()
-        self._pitch_offset_list = self._pitch_offset.tolist()
-        self._leg_offset_list = self._leg_offset_flat.tolist()
 
     def _legs(self, phi: np.ndarray):
         g = self.gait
@@ -157,34 +155,13 @@ class GaitTemplate:
         return GaitPose(tau, yaw, pitch, shoulder, lift, stance)
 
     def vector(self, phase: float) -> np.ndarray:
-        """Template angles at one phase in joint-vector order (a fresh array, rad).
-
-        Plain float arithmetic: for one phase and a few dozen joints it is several times
-        faster than numpy (a controller calls it at every tick). Tested equal to :meth:`pose`.
-        """
+        """Template angles at one phase in joint-vector order (a fresh array, rad; the
+        antenna entry is 0). Compiled (:func:`climbcap._kernels.gait_vector`): a controller
+        calls it at every tick. Tested equal to :meth:`pose`."""
         g = self.gait
-        two_pi = 2.0 * math.pi
-        D = g.duty_factor
-        stance_end = two_pi * D
-        swing_len = two_pi * (1.0 - D)
-        Av, Ab = g.vertical_amplitude, self._yaw_sign * g.body_amplitude
-        Tl, Ll = g.leg_amplitude, g.lift_amplitude
-        out = [Ab * math.cos(phase + o) for o in self._yaw_offset_list]
-        out += [Av * math.cos(2.0 * phase + o) for o in self._pitch_offset_list]
-        shoulder, lift = [], []
-        for o in self._leg_offset_list:
-            phi = (phase + o) % two_pi
-            if phi < stance_end:
-                shoulder.append(Tl * math.cos(phi / (2.0 * D)))
-                lift.append(0.0)
-            else:
-                progress = (phi - stance_end) / swing_len
-                shoulder.append(-Tl * math.cos(math.pi * progress))
-                lift.append(Ll * math.sin(math.pi * progress))
-        out += shoulder
-        out += lift
-        out.append(0.0)
-        return np.array(out)
+        return gait_vector(float(phase), self._yaw_offset, self._pitch_offset, self._leg_offset_flat,
+                           self._yaw_sign * g.body_amplitude, g.vertical_amplitude, g.leg_amplitude,
+                           g.lift_amplitude, g.duty_factor)
 
 
 def gait_pose(gait: GaitParameters, n_segments: int, phase) -> GaitPose:

@@ -99,8 +99,10 @@ class DutyFactorTracker:
         """(N,) duty factor of every segment over the window (NaN before any step)."""
         if self._weight <= 0.0:
             return np.full(self.n_segments, np.nan)
-        per_foot = np.clip(self._sum / self._weight, 0.0, 1.0)
-        return per_foot.reshape(self.n_segments, 2).mean(axis=1)
+        per_foot = self._sum / self._weight
+        np.maximum(per_foot, 0.0, out=per_foot)      # clip to [0, 1] (rounding), without
+        np.minimum(per_foot, 1.0, out=per_foot)      # np.clip's per-call overhead
+        return per_foot.reshape(self.n_segments, 2).sum(axis=1) * 0.5
 
     def floating(self) -> np.ndarray:
         """Indices (1-based) of the floating segments; empty until the window is full."""

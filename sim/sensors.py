@@ -79,6 +79,8 @@ import mujoco
 import numpy as np
 from scipy.special import expit
 
+from ._kernels import elliptic_contact_loads
+
 __all__ = ["FsrModel", "CapacitanceModel", "SensorSynthesizer", "geom_normal_forces",
            "COUNT_MAX"]
 
@@ -257,24 +259,24 @@ def _contact_normal_forces(model: mujoco.MjModel, data: mujoco.MjData):
     if ncon == 0:
         return np.zeros(0), np.zeros((0, 2), dtype=int), np.zeros((0, 3))
     con = data.contact
-    adr = np.asarray(con.efc_address[:ncon])
-    dim = np.asarray(con.dim[:ncon])
-    geom = np.asarray(con.geom[:ncon]).reshape(ncon, 2)
-    normal = np.asarray(con.frame[:ncon]).reshape(ncon, 9)[:, :3]
-    active = (adr >= 0) & (np.asarray(con.exclude[:ncon]) == 0)
+    adr = con.efc_address
+    geom = con.geom.reshape(ncon, 2)
+    normal = con.frame.reshape(ncon, 9)[:, :3]
+    active = (adr >= 0) & (con.exclude == 0)
     efc = data.efc_force
-    fn = np.zeros(ncon)
-    if model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL:
-        rows = np.where(dim > 1, 2 * (dim - 1), 1) * active
-        idx = np.flatnonzero(active)
-        if idx.size:
-            n = rows[idx]
-            owner = np.repeat(idx, n)
-            offset = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
-            fn = np.bincount(owner, weights=efc[adr[owner] + offset], minlength=ncon)
-    else:
-        fn[active] = efc[adr[active]]
-    return fn, geom, normal
+    if not active.any():
+        return np.zeros(ncon), geom, normal
+    if model.opt.cone != mujoco.mjtCone.mjCONE_PYRAMIDAL:
+        # elliptic: the first row of each contact is its normal force
+        return np.where(active, efc[np.where(active, adr, 0)], 0.0), geom, normal
+    # pyramidal: the normal force is the sum of the contact's 2 (dim - 1) edge forces
+    dim = con.dim
+    rows = np.where(dim > 1, 2 * (dim - 1), 1) * active
+    idx = np.flatnonzero(active)
+    n = rows[idx]
+    owner = np.repeat(idx, n)
+    offset = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    return np.bincount(owner, weights=efc[adr[owner] + offset], minlength=ncon), geom, normal
 
 
 def _geom_ids(model: mujoco.MjModel, geoms, what: str) -> np.ndarray:
@@ -343,6 +345,15 @@ class SensorSynthesizer:
         self._antenna_body = int(model.geom_bodyid[self.antenna_geoms[0]])
         self._is_antenna = np.zeros(model.ngeom + 1, dtype=bool)   # last slot: geom -1 (flex)
         self._is_antenna[self.antenna_geoms] = True
+        # geom id -> foot slot, for one bincount per read (distinct feet only; the last
+        # entry is geom -1, a flex)
+        self._foot_slot = None
+        if np.unique(self.foot_geoms).size == self.foot_geoms.size:
+            self._foot_slot = np.full(model.ngeom + 1, self.foot_geoms.size, dtype=np.intp)
+            self._foot_slot[self.foot_geoms] = np.arange(self.foot_geoms.size)
+        # one compiled pass over the contacts where it applies (tested equal to numpy's)
+        self._compiled = (self._foot_slot is not None and fsr_split == "same"
+                          and model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC)
 
     @property
     def n_feet(self) -> int:
@@ -350,9 +361,20 @@ class SensorSynthesizer:
 
     def forces(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(force on each FSR (2,), normal force on each foot (n_feet,)), N, clipped at 0."""
+        if self._compiled and data.ncon:
+            con = data.contact
+            total, feet = elliptic_contact_loads(con.efc_address, con.exclude, con.geom, data.efc_force,
+                                                 self._foot_slot, self._is_antenna, self.foot_geoms.size)
+            total = max(total, 0.0)
+            return np.array([total, total]), np.maximum(feet, 0.0)
         contacts = _contact_normal_forces(self.model, data)
         fn, geom, normal = contacts
-        feet = np.maximum(_per_geom(self.model, contacts, self.foot_geoms), 0.0)
+        if self._foot_slot is None:
+            feet = _per_geom(self.model, contacts, self.foot_geoms)
+        else:      # each contact's force to its geoms' foot slots (slot n_feet: not a foot)
+            n = self.foot_geoms.size
+            feet = np.bincount(self._foot_slot[geom].ravel(), weights=np.repeat(fn, 2), minlength=n + 1)[:n]
+        feet = np.maximum(feet, 0.0)
         a1, a2 = self._is_antenna[geom[:, 0]], self._is_antenna[geom[:, 1]]
         mask = a1 ^ a2                                   # antenna against something else
         total = max(float(fn[mask].sum()), 0.0)

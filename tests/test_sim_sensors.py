@@ -286,3 +286,31 @@ def test_synthesizer_noise_replays_from_seed():
     for _ in range(5):
         ra, rb = a.read(data), b.read(data)
         assert all(np.array_equal(x, y) for x, y in zip(ra, rb))
+
+
+def test_compiled_contact_loads_equal_the_numpy_path(paper):
+    """The one-pass compiled read gives the numpy path's forces, on a walking robot."""
+    from sim.mjcf import compile_model, scene_spec
+    from sim.obstacles import Box
+    from sim.plant import SimPlant
+    from controller import make_controller
+    spec, _ = scene_spec(paper, obstacle=Box(height=0.1), obstacle_x=0.25)
+    model = compile_model(spec)
+    data = mujoco.MjData(model)
+    plant = SimPlant(model, data, paper, 3.0)
+    controller = make_controller("feedback", paper)
+    synth = plant.sensors
+    assert synth._compiled
+    checked = 0
+    for tick in range(400):
+        plant.write(controller.update(plant.read()))
+        mujoco.mj_step(model, data, nstep=5)
+        if tick % 20 == 0:
+            fast = synth.forces(data)
+            synth._compiled = False
+            slow = synth.forces(data)
+            synth._compiled = True
+            assert np.allclose(fast[0], slow[0], rtol=1e-12, atol=1e-12)
+            assert np.allclose(fast[1], slow[1], rtol=1e-12, atol=1e-12)
+            checked += bool(data.ncon)
+    assert checked >= 15
