@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import gait_vector
 from .design import _number, _non_negative, _positive, _set
 from .errors import DesignError
 
@@ -129,6 +128,8 @@ class GaitTemplate:
         self._leg_offset = np.stack([base + left, base + right], axis=1)  # (N, 2)
         self._leg_offset_flat = self._leg_offset.reshape(-1)
         self._yaw_sign = -1.0 if gait.mirror else 1.0
+        from ._kernels import gait_vector       # numba loads with the first template, not
+        self._kernel = gait_vector               # with climbcap.gait (the CLI parser imports it)
 
     def _legs(self, phi: np.ndarray):
         g = self.gait
@@ -159,7 +160,7 @@ class GaitTemplate:
         antenna entry is 0). Compiled (:func:`climbcap._kernels.gait_vector`): a controller
         calls it at every tick. Tested equal to :meth:`pose`."""
         g = self.gait
-        return gait_vector(float(phase), self._yaw_offset, self._pitch_offset, self._leg_offset_flat,
+        return self._kernel(float(phase), self._yaw_offset, self._pitch_offset, self._leg_offset_flat,
                            self._yaw_sign * g.body_amplitude, g.vertical_amplitude, g.leg_amplitude,
                            g.lift_amplitude, g.duty_factor)
 
