@@ -26,3 +26,27 @@ def elliptic_contact_loads(efc_address, exclude, geom, efc_force, foot_slot, is_
         if is_antenna[g1] != is_antenna[g2]:
             antenna += fn
     return antenna, feet[:n_feet]
+
+
+@njit(cache=True)
+def noiseless_counts(antenna, feet, max_count, fsr_a, fsr_p, hit_force, grounded, suspended, s0,
+                     contact_force, width, force_cap):
+    """Raw counts without noise: (fsr (2,), capacitance (n_feet,)) int64, the curves of
+    :class:`sim.sensors.FsrModel` and :class:`sim.sensors.CapacitanceModel`, rounded
+    half to even like ``np.rint``. Forces are >= 0; a non-finite one returns ok=False."""
+    ok = np.isfinite(antenna)
+    f = min(antenna, force_cap)
+    fsr_value = np.rint(-max_count * np.expm1(-fsr_a * (f / hit_force) ** fsr_p))
+    fsr = np.empty(2, dtype=np.int64)
+    fsr[0] = fsr[1] = np.int64(fsr_value) if ok else 0
+    cap = np.empty(feet.size, dtype=np.int64)
+    scale = (suspended - grounded) / s0
+    for i in range(feet.size):
+        x = feet[i]
+        if not np.isfinite(x):
+            ok = False
+            cap[i] = 0
+            continue
+        s = 1.0 / (1.0 + np.exp(-(contact_force - min(x, force_cap)) / width))
+        cap[i] = np.int64(np.rint(grounded + scale * s))
+    return fsr, cap, ok

@@ -79,7 +79,7 @@ import mujoco
 import numpy as np
 from scipy.special import expit
 
-from ._kernels import elliptic_contact_loads
+from ._kernels import elliptic_contact_loads, noiseless_counts
 
 __all__ = ["FsrModel", "CapacitanceModel", "SensorSynthesizer", "geom_normal_forces",
            "COUNT_MAX"]
@@ -391,6 +391,13 @@ class SensorSynthesizer:
     def read(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(fsr_counts (2,), capacitance_counts (n_feet,)), int64 raw counts 0..1023."""
         fsr_f, feet_f = self.forces(data)          # clipped at 0 N
+        if self._compiled and self.fsr.noise_std == 0.0 and self.capacitance.noise_std == 0.0:
+            fsr, cap = self.fsr, self.capacitance
+            fsr_c, cap_c, ok = noiseless_counts(
+                float(fsr_f[0]), feet_f, float(fsr.max_count), fsr._a, fsr._p, fsr.hit_force,
+                float(cap.grounded), float(cap.suspended), cap._s0, cap.contact_force, cap.width, _FORCE_CAP)
+            if ok:
+                return fsr_c, cap_c
         if not (np.isfinite(fsr_f).all() and np.isfinite(feet_f).all()):
             raise ValueError(f"contact forces must be finite, got fsr {fsr_f.tolist()}, "
                              f"feet {feet_f.tolist()}")

@@ -7,7 +7,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from controller.sensing import antenna_hit, foot_contact
 from sim.sensors import (CapacitanceModel, FsrModel, SensorSynthesizer, geom_normal_forces,
@@ -289,7 +289,7 @@ def test_synthesizer_noise_replays_from_seed():
 
 
 def test_compiled_contact_loads_equal_the_numpy_path(paper):
-    """The one-pass compiled read gives the numpy path's forces, on a walking robot."""
+    """The compiled read gives the numpy path's forces and counts, on a walking robot."""
     from sim.mjcf import compile_model, scene_spec
     from sim.obstacles import Box
     from sim.plant import SimPlant
@@ -306,11 +306,27 @@ def test_compiled_contact_loads_equal_the_numpy_path(paper):
         plant.write(controller.update(plant.read()))
         mujoco.mj_step(model, data, nstep=5)
         if tick % 20 == 0:
-            fast = synth.forces(data)
+            fast, fast_counts = synth.forces(data), synth.read(data)
             synth._compiled = False
-            slow = synth.forces(data)
+            slow, slow_counts = synth.forces(data), synth.read(data)
             synth._compiled = True
+            assert all(a.tolist() == b.tolist() for a, b in zip(fast_counts, slow_counts))
             assert np.allclose(fast[0], slow[0], rtol=1e-12, atol=1e-12)
             assert np.allclose(fast[1], slow[1], rtol=1e-12, atol=1e-12)
             checked += bool(data.ncon)
     assert checked >= 15
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0, 50), st.lists(st.floats(0, 50), min_size=1, max_size=16))
+def test_compiled_counts_equal_the_curves(antenna, feet):
+    from sim._kernels import noiseless_counts
+    from sim.sensors import _FORCE_CAP, _to_counts
+    fsr, cap = FsrModel(), CapacitanceModel()
+    feet = np.array(feet)
+    fsr_c, cap_c, ok = noiseless_counts(antenna, feet, float(fsr.max_count), fsr._a, fsr._p, fsr.hit_force,
+                                        float(cap.grounded), float(cap.suspended), cap._s0,
+                                        cap.contact_force, cap.width, _FORCE_CAP)
+    assert ok
+    assert fsr_c.tolist() == _to_counts(fsr._curve(np.array([antenna, antenna])), 0.0, None).tolist()
+    assert cap_c.tolist() == _to_counts(cap._curve(feet), 0.0, None).tolist()
