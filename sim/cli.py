@@ -58,6 +58,9 @@ obstacles (--obstacle NAME or a spec string NAME:PARAMS, see sim/obstacles.py):
   e.g. --obstacle box:0.15, --obstacle "cylinders:height=0.25,layers=nearest",
        --obstacle "pile:piece_length=uniform(0.05,0.15)"
 
+scenarios (--scenario NAME; the paper's result in brackets):
+{scenarios}
+
 controllers (--controller):
 {controllers}
 
@@ -80,20 +83,30 @@ def add_sim_parser(subparsers) -> argparse.ArgumentParser:
     controllers = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:10} ",
                                           subsequent_indent=" " * 13, break_on_hyphens=False)
                             for name, text in CONTROLLERS.items())
+    from .scenarios import SCENARIOS
+    scenarios = "\n".join(textwrap.fill(f"{sc.description} [{sc.paper}]", 88,
+                                         initial_indent=f"  {name:22} ", subsequent_indent=" " * 25)
+                           for name, sc in SCENARIOS.items())
     p = subparsers.add_parser(
         "sim", help="simulate one climbing trial (MuJoCo)",
-        description=_DESCRIPTION, epilog=_EPILOG.format(controllers=controllers),
+        description=_DESCRIPTION, epilog=_EPILOG.format(controllers=controllers, scenarios=scenarios),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--design", metavar="DESIGN",
                    help="design file (TOML) or built-in preset name; default: the paper's robot "
                         "(preset 'paper'); the file's [gait] table, if any, is the gait")
-    p.add_argument("--obstacle", metavar="SPEC", default=DEFAULT_OBSTACLE,
+    p.add_argument("--scenario", metavar="NAME",
+                   help="run one of the paper's experiments (see below): it sets the obstacle, the "
+                        "controller, A_v and the cycles")
+    p.add_argument("--randomize", action="store_true",
+                   help="draw the start offset (+-2 cm), heading (+-3 deg) and friction (+-10 %%) "
+                        "from --seed, as climbcap reproduce does")
+    p.add_argument("--obstacle", metavar="SPEC", default=None,
                    help="obstacle kind or spec string (see below), or none/flat for flat ground "
                         f"(default: {DEFAULT_OBSTACLE})")
     p.add_argument("--height", metavar="M",
                    help="the obstacle's height, m (box, cylinders: height; pile: max_height; "
                         f"default {DEFAULT_HEIGHT:g} where the kind needs one)")
-    p.add_argument("--controller", metavar="NAME", default="feedback",
+    p.add_argument("--controller", metavar="NAME", default=None,
                    help="feedback or open-loop (default: feedback)")
     p.add_argument("--vertical-wave", action="store_true",
                    help="open-loop with the vertical body wave (A_v, controller open-loop); "
@@ -102,15 +115,15 @@ def add_sim_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--vertical-amplitude", metavar="RAD",
                    help="A_v, the vertical wave's amplitude, rad (default: the gait's, pi/9 "
                         "for the paper's)")
-    p.add_argument("--cycles", metavar="N", default=str(DEFAULT_CYCLES),
+    p.add_argument("--cycles", metavar="N", default=None,
                    help=f"gait cycles to run, 3 s each (default {DEFAULT_CYCLES:g}, the paper's "
                         "open-loop protocol)")
     p.add_argument("--seed", metavar="S", default="0",
                    help="random seed (obstacle draws, start, sensor noise; default 0)")
-    p.add_argument("--start-offset", metavar="M", default="0",
+    p.add_argument("--start-offset", metavar="M", default=None,
                    help="extra distance to the obstacle (+) or overlap (-) at the start, m, "
                         "added to the 5 cm gap (default 0)")
-    p.add_argument("--yaw", metavar="RAD", default="0", help="initial heading, rad (default 0)")
+    p.add_argument("--yaw", metavar="RAD", default=None, help="initial heading, rad (default 0)")
     p.add_argument("--plot", metavar="PNG",
                    help="save the Fig. 5 style displacement plot there and the Fig. 8 style "
                         "decision plot next to it (NAME_decisions.png); .png, .pdf, .svg ...")
@@ -358,6 +371,8 @@ def _format(s: dict) -> str:
         f"{where}, {s['cycles']:g} cycle{'' if s['cycles'] == 1 else 's'}, seed {s['seed']}",
         f"  outcome          {outcome}",
     ]
+    if s.get("scenario"):
+        lines.insert(1, f"  scenario         {s['scenario']} (the paper: {s['paper']}), mu {s['mu']:.3f}")
     top = f" (obstacle top {_cm(s['top_height_m'])})" if s["top_height_m"] is not None else ""
     lines.append(f"  max head height  {_cm(s['max_head_height_m'])}{top}")
     head_x = s["final_head_m"][0] if s["final_head_m"] else None
@@ -374,6 +389,7 @@ def _format(s: dict) -> str:
 
 
 def _cmd_sim(args) -> int:
+    import dataclasses
     import json
 
     video_path = None
@@ -387,16 +403,35 @@ def _cmd_sim(args) -> int:
     from .trial import START_GAP, TrialConfig, run_trial
 
     # every check before the trial runs
-    obstacle, obstacle_spec = _obstacle(args.obstacle, args.height)
-    controller = _controller(args)
+    chosen = None
+    if args.scenario is not None:
+        from .scenarios import scenario
+        chosen = scenario(args.scenario)
+        given = [flag for flag, value in (("--obstacle", args.obstacle), ("--height", args.height),
+                                          ("--controller", args.controller), ("--cycles", args.cycles),
+                                          ("--vertical-amplitude", args.vertical_amplitude))
+                 if value is not None] + (["--vertical-wave"] if args.vertical_wave else [])
+        if given:
+            raise _error(f"--scenario {chosen.name} sets the obstacle, controller, A_v and cycles; "
+                         f"drop {', '.join(given)}")
+        if args.randomize and (args.start_offset is not None or args.yaw is not None):
+            raise _error("--randomize draws the start offset and heading; drop --start-offset/--yaw")
+        obstacle, obstacle_spec = _obstacle(chosen.obstacle, None)
+        controller, cycles = chosen.controller, float(chosen.cycles)
+    else:
+        if args.randomize:
+            raise _error("--randomize goes with --scenario")
+        obstacle, obstacle_spec = _obstacle(args.obstacle or DEFAULT_OBSTACLE, args.height)
+        args.controller = args.controller or "feedback"
+        controller = _controller(args)
+        cycles = _number("--cycles", args.cycles if args.cycles is not None else str(DEFAULT_CYCLES), low=0.0)
     assert controller in CONTROLLER_NAMES
-    cycles = _number("--cycles", args.cycles, low=0.0)
     seed = _seed(args.seed)
-    start_offset = _number("--start-offset", args.start_offset, unit="m")
+    start_offset = _number("--start-offset", args.start_offset or "0", unit="m")
     if obstacle is not None and start_offset <= -START_GAP:
         raise _error(f"--start-offset must be > {-START_GAP:g} m (the antenna tip would start at or "
                      f"inside the obstacle's near face), got {args.start_offset!r}")
-    yaw = _number("--yaw", args.yaw, unit="rad")
+    yaw = _number("--yaw", args.yaw or "0", unit="rad")
     design, gait = _load(args.design)
     if args.vertical_amplitude is not None:
         if controller == "open-loop-flat":
@@ -409,8 +444,13 @@ def _cmd_sim(args) -> int:
         raise _error("--view needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; "
                      "record the trial with --video out.mp4 instead")
     try:
-        config = TrialConfig(design, obstacle, controller=controller, gait=gait, cycles=cycles,
-                             seed=seed, start_offset=start_offset, yaw=yaw)
+        if chosen is not None:
+            config = chosen.trial(design, gait, seed, randomize=args.randomize)
+            if not args.randomize:
+                config = dataclasses.replace(config, start_offset=start_offset, yaw=yaw)
+        else:
+            config = TrialConfig(design, obstacle, controller=controller, gait=gait, cycles=cycles,
+                                 seed=seed, start_offset=start_offset, yaw=yaw)
     except ValueError as exc:
         raise _error(str(exc)) from None
 
@@ -439,6 +479,9 @@ def _cmd_sim(args) -> int:
         save(plot_decisions(result.log, result.series), decisions)
         print(f"wrote {displacement} and {decisions}", file=sys.stderr)
     summary = _summary(result, obstacle_spec, wall, plots, video_path)
+    summary["scenario"] = None if chosen is None else chosen.name
+    summary["paper"] = None if chosen is None else chosen.paper
+    summary["mu"] = result.config.design.mu
     if args.json:
         print(json.dumps(_jsonable(summary), indent=2, allow_nan=False))
     else:

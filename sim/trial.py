@@ -33,12 +33,16 @@ from controller import CONTROLLER_NAMES as CONTROLLERS
 from controller import make_controller
 
 from .mjcf import SimSettings, compile_model, scene_spec
+from .obstacles import settle
 from .plant import SimPlant
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "run_trial", "control_ticks", "make_controller", "CONTROLLERS"]
 
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
+SETTLE_TIME = 1.0
+"""Simulated time free obstacle pieces (a pile, loose rocks) get to come to rest before
+the trial starts, s; the robot stands meanwhile, and the clock restarts at 0."""
 _RUNAWAY_SPEED = 5.0
 _RUNAWAY_SPIN = 60.0
 
@@ -162,6 +166,9 @@ def run_trial(config: TrialConfig, observer=None) -> TrialResult:
     times, heads, centres = [], [], []
     outcome, reason, t_success = None, "", None
     far_x = None if info is None else info.far_x
+    if int(np.sum(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)) > 1:
+        settle(model, data, SETTLE_TIME)     # free obstacle pieces come to rest first
+        data.time = 0.0
     mujoco.mj_forward(model, data)
     if observer is not None:
         observer(model, data)

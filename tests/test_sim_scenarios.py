@@ -1,0 +1,66 @@
+"""The paper's experiments as scenarios: each one builds and runs, and the reproduction's
+randomization stays within its stated ranges and replays from the seed."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from climbcap.gait import PAPER_GAIT
+from cli_run import run
+from sim.scenarios import SCENARIOS, ScenarioError, scenario
+from sim.trial import run_trial
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_every_scenario_builds_and_runs(paper, name):
+    config = dataclasses.replace(SCENARIOS[name].trial(paper, PAPER_GAIT, seed=1, randomize=True), cycles=0.1)
+    result = run_trial(config)
+    assert result.outcome in ("timeout", "stuck") and result.far_x > 0 and result.top_height > 0
+
+
+def test_randomization_is_within_its_ranges_and_replays(paper):
+    box = scenario("box-15")
+    configs = [box.trial(paper, PAPER_GAIT, seed=s, randomize=True) for s in range(40)]
+    assert all(abs(c.start_offset) <= 0.02 and abs(c.yaw) <= math.radians(3) for c in configs)
+    assert all(0.9 * paper.mu <= c.design.mu <= 1.1 * paper.mu for c in configs)
+    assert len({c.design.mu for c in configs}) == 40                 # really drawn
+    assert box.trial(paper, PAPER_GAIT, seed=7, randomize=True) == configs[7]
+    plain = box.trial(paper, PAPER_GAIT, seed=7)
+    assert plain.start_offset == 0.0 and plain.yaw == 0.0 and plain.design == paper
+
+
+def test_scenarios_carry_the_papers_protocol(paper):
+    assert scenario("box-20").trial(paper, PAPER_GAIT).cycles == 14
+    assert scenario("cylinders-25").trial(paper, PAPER_GAIT).cycles == 10
+    assert scenario("pipe").trial(paper, PAPER_GAIT).cycles * PAPER_GAIT.period == pytest.approx(80.0)
+    wave = scenario("open-loop-wave-box-10").trial(paper, PAPER_GAIT)
+    assert wave.controller == "open-loop" and wave.gait.vertical_amplitude == pytest.approx(2 * math.pi / 9)
+    assert scenario("open-loop-box-10").trial(paper, PAPER_GAIT).controller == "open-loop-flat"
+
+
+def test_unknown_scenario_names_the_known_ones():
+    with pytest.raises(ScenarioError, match="known: box-15"):
+        scenario("box-99")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["sim", "--scenario", "box-99"], "unknown scenario"),
+    (["sim", "--scenario", "box-15", "--height", "0.2"], "drop --height"),
+    (["sim", "--scenario", "box-15", "--controller", "open-loop"], "drop --controller"),
+    (["sim", "--scenario", "box-15", "--randomize", "--yaw", "0.1"], "--randomize draws"),
+    (["sim", "--randomize"], "--randomize goes with --scenario"),
+])
+def test_scenario_cli_errors_are_one_line(capsys, argv, message):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and err.count("\n") == 1 and message in err, err
+
+
+def test_scenario_cli_runs_and_reports_the_paper(capsys):
+    import json
+    code, out, _ = run(capsys, "sim", "--scenario", "open-loop-box-5", "--randomize", "--seed", "2", "--json")
+    summary = json.loads(out)
+    assert code == 0 and summary["scenario"] == "open-loop-box-5" and summary["paper"] == "passes"
+    assert summary["controller"] == "open-loop-flat" and summary["cycles"] == 10
