@@ -195,8 +195,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from controller.cli import add_replay_parser     # numpy-only; the work loads when it runs
     add_replay_parser(sub)
-    from sim.cli import add_sim_parser               # stdlib-only; MuJoCo loads when it runs
+    from sim.cli import add_reproduce_parser, add_sim_parser    # stdlib-only; MuJoCo loads when it runs
     add_sim_parser(sub)
+    add_reproduce_parser(sub)
+    from .sweep.cli import add_sweep_parsers         # stdlib-only; Dask, pandas load when they run
+    add_sweep_parsers(sub)
     return parser
 
 

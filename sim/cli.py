@@ -490,3 +490,79 @@ def _cmd_sim(args) -> int:
         viewer.wait()
     return 0
 
+
+
+# ------------------------------------------------------------------ climbcap reproduce
+_REPRODUCE_DESCRIPTION = """\
+Run the paper's experiments (section IV-C: boxes, bundled cylinders, two obstacles,
+the shifting pile, the pipe; and the open loop on the same boxes) over --trials seeds
+each, with the start offset (+-2 cm), heading (+-3 deg) and friction (+-10 %) drawn per
+trial, and write a paper-vs-simulation table. Every finished trial is committed to
+OUT/reproduce.db at once: rerun the same command to resume after an interruption (a
+finished trial is never run twice)."""
+
+_REPRODUCE_EPILOG = """\
+writes:
+  OUT/reproduce.md, OUT/reproduce.json   the table: the paper's result, successes with a
+                                         Wilson 95 % interval, mean time to cross, outcomes
+  OUT/fig9_displacement.png              forward displacement vs time of every box and
+                                         cylinder trial (Fig. 9B style)
+  OUT/fig8_box15.png                     decision log of one 15 cm box trial (Fig. 8 style)
+  OUT/reproduce.db                       every trial (climbcap report / results export read it)
+
+scenarios (--scenarios a,b,...; default: all of the first group):
+{scenarios}"""
+
+
+def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``reproduce`` command to ``subparsers``."""
+    from .scenarios import SCENARIOS
+    from .reproduce import DEFAULT_SCENARIOS
+    lines = [f"  {name:22} {SCENARIOS[name].description} [{SCENARIOS[name].paper}]" for name in DEFAULT_SCENARIOS]
+    lines.append("  others: " + ", ".join(n for n in SCENARIOS if n not in DEFAULT_SCENARIOS))
+    p = subparsers.add_parser(
+        "reproduce", help="the paper's experiments over many seeds, paper vs simulation",
+        description=_REPRODUCE_DESCRIPTION, epilog=_REPRODUCE_EPILOG.format(scenarios="\n".join(lines)),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--trials", metavar="N", default="10", help="seeds per scenario (default 10)")
+    p.add_argument("--workers", metavar="W", default="1",
+                   help="worker processes (default 1; -1: one per core), as in scipy")
+    p.add_argument("--out", metavar="DIR", default="reproduce",
+                   help="output folder (default ./reproduce)")
+    p.add_argument("--scenarios", metavar="LIST", help="comma-separated scenario names (default: see below)")
+    p.add_argument("--design", metavar="DESIGN", default="paper",
+                   help="design file (TOML) or preset name (default: paper)")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.set_defaults(func=_cmd_reproduce)
+    return p
+
+
+def _cmd_reproduce(args) -> int:
+    import json
+
+    from .reproduce import DEFAULT_SCENARIOS, reproduce
+    from .scenarios import scenario
+    trials = _number("--trials", args.trials, low=0.0)
+    if trials != int(trials):
+        raise _error(f"--trials must be an integer >= 1, got {args.trials!r}")
+    try:
+        workers = int(args.workers)
+    except ValueError:
+        workers = 0
+    if workers == 0 or workers < -1:
+        raise _error(f"--workers must be an integer >= 1 or -1 (one per core), got {args.workers!r}")
+    names = DEFAULT_SCENARIOS if args.scenarios is None else [n.strip() for n in args.scenarios.split(",") if n.strip()]
+    if not names:
+        raise _error("--scenarios names no scenario")
+    for name in names:
+        scenario(name)                      # unknown names fail before anything runs
+    result = reproduce(args.out, trials=int(trials), workers=workers, scenarios=names, design=args.design,
+                       plots=not args.no_plots, progress=None)
+    if args.json:
+        print(json.dumps(result.as_dict(), indent=2))
+    else:
+        print(result.markdown())
+        print(f"\n{result.ran} trials run, {result.skipped} already in {args.out}/reproduce.db, "
+              f"{result.wall_time:.0f} s; wrote " + ", ".join(str(p) for p in result.files.values()))
+    return 0

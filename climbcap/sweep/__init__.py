@@ -1,0 +1,52 @@
+"""Sweeps: many simulated trials over a grid of obstacle heights, controllers, seeds,
+friction and design parameters, stored durably and reported against the predicted bound.
+
+* :mod:`~climbcap.sweep.spec`: the spec (TOML) and the plan of trials it expands to;
+* :mod:`~climbcap.sweep.keys`: a trial's key, the hash of its full configuration;
+* :mod:`~climbcap.sweep.worker`: one trial from its configuration (in any process);
+* :mod:`~climbcap.sweep.engines`: serial, process pool and Dask execution;
+* :mod:`~climbcap.sweep.store`: the SQLite store (one row per finished trial) and series;
+* :mod:`~climbcap.sweep.runner`: :func:`run_sweep` (plan, skip what is done, run, commit);
+* :mod:`~climbcap.sweep.stats`: Wilson intervals and the logistic fit;
+* :mod:`~climbcap.sweep.probabilistic`: the Monte Carlo bound P(climb h) = P(H_max >= h);
+* :mod:`~climbcap.sweep.report`: markdown, JSON and PNG reports;
+* :mod:`~climbcap.sweep.export`: CSV and Parquet export (pandas);
+* :mod:`~climbcap.sweep.cli`: ``climbcap sweep``, ``climbcap results export``, ``climbcap report``.
+
+Names load on first use, so ``import climbcap.sweep`` (and the command line's parser)
+does not import MuJoCo, Pinocchio, Dask or pandas.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "spec": ("SweepSpecError", "SweepSpec", "Axis", "BoundSpec", "Plan", "PlannedTrial",
+             "load_spec", "spec_from_dict"),
+    "keys": ("canonical_json", "trial_key", "current_versions"),
+    "worker": ("run_one", "build_trial_config"),
+    "engines": ("Task", "SerialEngine", "ProcessEngine", "DaskEngine", "EngineError", "make_engine"),
+    "store": ("ResultStore", "SweepStoreError"),
+    "runner": ("SweepRun", "run_sweep"),
+    "stats": ("wilson_interval", "fit_logistic", "LogisticFit", "simulated_limit"),
+    "probabilistic": ("BoundDistribution", "bound_distribution", "p_climb"),
+    "report": ("SweepReport", "build_report"),
+    "export": ("results_frame", "export_results"),
+}
+_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = [name for names in _EXPORTS.values() for name in names]
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

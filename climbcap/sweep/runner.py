@@ -1,0 +1,128 @@
+"""Run a sweep: plan it, skip what the store already has, run the rest on an engine,
+and commit each finished trial as it comes back (the parent process alone writes).
+
+A killed or interrupted sweep resumes by running the same command again: every trial
+whose key is in the database is skipped, so no finished trial is lost or repeated.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+__all__ = ["SweepRun", "run_sweep"]
+
+
+@dataclass
+class SweepRun:
+    """What one :func:`run_sweep` call did."""
+
+    name: str
+    db: Path
+    engine: str
+    planned: int
+    skipped: int
+    ran: int = 0
+    outcomes: Counter = field(default_factory=Counter)
+    errors: list = field(default_factory=list)
+    """(key, reason) of the trials recorded as errors in this run."""
+    wall_time: float = 0.0
+    run_id: int | None = None
+    interrupted: bool = False
+
+    @property
+    def failed(self) -> int:
+        return self.outcomes.get("error", 0) + self.outcomes.get("diverged", 0)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "db": str(self.db), "engine": self.engine, "planned": self.planned,
+                "skipped": self.skipped, "ran": self.ran, "outcomes": dict(self.outcomes),
+                "errors": [{"key": k, "reason": r} for k, r in self.errors],
+                "wall_time_s": self.wall_time, "run": self.run_id, "interrupted": self.interrupted}
+
+
+def run_sweep(spec, db: str | Path, *, engine=None, workers: int = 1, progress: bool | None = False,
+              retry_errors: bool = False, on_record: Callable[[dict], None] | None = None,
+              plan=None) -> SweepRun:
+    """Run every trial of ``spec`` (a :class:`~climbcap.sweep.spec.SweepSpec`) that
+    ``db`` does not hold yet.
+
+    ``engine``: an engine of :mod:`climbcap.sweep.engines` (closed by the caller), or
+    None for :func:`~climbcap.sweep.engines.make_engine(workers)` (closed here);
+    ``progress``: a tqdm bar on stderr (None: only where stderr is a terminal);
+    ``retry_errors``: run again the trials recorded as errors (their rows are replaced);
+    ``on_record(record)``: called after each trial is committed.
+    """
+    from .engines import Task, make_engine
+    from .store import ResultStore
+    plan = spec.plan() if plan is None else plan
+    store = ResultStore(db)
+    own_engine = engine is None
+    try:
+        done = store.keys()
+        if retry_errors:
+            done -= store.error_keys()
+        todo = [t for t in plan.trials if t.key not in done]
+        if own_engine:
+            engine = make_engine(workers)
+        summary = SweepRun(spec.name, Path(db), engine.description, len(plan), len(plan) - len(todo))
+        if not todo:
+            return summary
+        summary.run_id = store.begin_run(name=spec.name, spec=spec.as_dict(), engine=engine.description,
+                                         planned=len(plan), skipped=summary.skipped, versions=plan.versions)
+        by_key = {t.key: t for t in todo}
+        bar = _progress(len(todo), progress)
+        t0 = time.perf_counter()
+
+        def handle(record: dict) -> None:
+            trial = by_key[record["key"]]
+            if record["outcome"] != "error" and record.get("versions") != plan.versions:
+                from .worker import error_record
+                record = {**error_record(trial.key, f"VersionMismatch: the worker runs "
+                                         f"{record.get('versions')}, the sweep was planned with "
+                                         f"{plan.versions}; not stored under this key"),
+                          "retries": record.get("retries", 0), "wall_time": record.get("wall_time")}
+            store.record(record, grid=trial.grid, draws=trial.draws, config=trial.config,
+                         run=summary.run_id, retries=record.get("retries", 0), replace_error=retry_errors)
+            summary.ran += 1
+            summary.outcomes[record["outcome"]] += 1
+            if record["outcome"] == "error":
+                summary.errors.append((trial.key, record["reason"]))
+            if bar is not None:
+                bar.set_postfix(failed=summary.failed, refresh=False)
+                bar.update(1)
+            if on_record is not None:
+                on_record(record)
+
+        status = "finished"
+        try:
+            engine.run([Task(t.key, t.config) for t in todo], handle)
+        except KeyboardInterrupt:
+            summary.interrupted = True
+            status = "interrupted"
+            raise
+        finally:
+            summary.wall_time = time.perf_counter() - t0
+            if bar is not None:
+                bar.close()
+            store.end_run(summary.run_id, status)
+        return summary
+    finally:
+        if own_engine and engine is not None:
+            engine.close()
+        store.close()
+
+
+def _progress(total: int, progress: bool | None):
+    if progress is False:
+        return None
+    if progress is None and not sys.stderr.isatty():
+        return None
+    import tqdm
+    tqdm.tqdm.monitor_interval = 0          # no monitor thread in a process that forks workers
+    return tqdm.tqdm(total=total, unit="trial", file=sys.stderr, dynamic_ncols=True, smoothing=0.1,
+                     postfix={"failed": 0})

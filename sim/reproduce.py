@@ -1,0 +1,171 @@
+"""``climbcap reproduce``: the paper's experiments (:mod:`sim.scenarios`) over many seeds,
+as sweeps (:mod:`climbcap.sweep`) into one durable store, and a paper-vs-simulation table.
+
+Each scenario becomes a sweep over ``trials`` seeds with the reproduction's randomization
+drawn per trial: start offset uniform in +-2 cm, heading in +-3 deg, friction in +-10 %
+of the design's mu. Every finished trial is committed to ``OUT/reproduce.db`` at once, so
+an interrupted reproduction resumes where it stopped. The table (``OUT/reproduce.md``,
+``OUT/reproduce.json``) gives per scenario the paper's result, the simulated successes
+with a Wilson 95 % interval, the mean time to cross, and the failure modes (outcome
+counts). Plots: ``OUT/fig9_displacement.png`` (forward displacement vs time of every
+box and bundled-cylinder trial, feedback and open loop, as the paper's Fig. 9B) and
+``OUT/fig8_box15.png`` (the decision log of one 15 cm box trial, as Fig. 8).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["DEFAULT_SCENARIOS", "ScenarioResult", "ReproductionResult", "reproduce", "scenario_spec"]
+
+DEFAULT_SCENARIOS = ("box-15", "box-20", "cylinders-15", "cylinders-25", "two-obstacles", "pile", "pipe",
+                     "open-loop-box-15-14", "open-loop-box-20-14")
+"""The paper's feedback experiments (section IV-C) and the open-loop runs on the same boxes."""
+
+_YAW = math.radians(3.0)
+
+
+def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float = 0.5) -> dict:
+    """The sweep spec (a dict for :func:`climbcap.sweep.spec_from_dict`) of ``trials``
+    randomized runs of ``scenario`` (a :class:`sim.scenarios.Scenario`)."""
+    axes = {"controller": [scenario.controller], "seed": f"range({trials})", "cycles": float(scenario.cycles),
+            "start_offset": "uniform(-0.02,0.02)", "yaw": f"uniform({-_YAW!r},{_YAW!r})",
+            "mu": f"uniform({0.9 * mu!r},{1.1 * mu!r})"}
+    if scenario.vertical_amplitude is not None:
+        axes["vertical_amplitude"] = float(scenario.vertical_amplitude)
+    return {"name": f"reproduce {scenario.name}", "design": design, "scenario": scenario.obstacle,
+            "rng": 2025, "axes": axes}
+
+
+@dataclass
+class ScenarioResult:
+    name: str
+    description: str
+    paper: str
+    paper_successes: tuple[int, int] | None
+    trials: int
+    successes: int
+    interval: tuple[float, float]
+    """Wilson 95 % interval of the success rate."""
+    mean_time_to_cross: float | None
+    """s, over the successful trials."""
+    outcomes: dict[str, int]
+    keys: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "description": self.description, "paper": self.paper,
+                "paper_successes": list(self.paper_successes) if self.paper_successes else None,
+                "trials": self.trials, "successes": self.successes, "wilson_95": list(self.interval),
+                "mean_time_to_cross_s": self.mean_time_to_cross, "outcomes": self.outcomes}
+
+
+@dataclass
+class ReproductionResult:
+    scenarios: list[ScenarioResult]
+    out: Path
+    wall_time: float
+    ran: int
+    skipped: int
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def markdown(self) -> str:
+        lines = ["| scenario | paper | simulation | Wilson 95 % | mean time to cross | outcomes |",
+                 "|---|---|---|---|---|---|"]
+        for r in self.scenarios:
+            lo, hi = r.interval
+            t = "n/a" if r.mean_time_to_cross is None else f"{r.mean_time_to_cross:.1f} s"
+            modes = ", ".join(f"{k} {v}" for k, v in sorted(r.outcomes.items(), key=lambda kv: -kv[1]))
+            lines.append(f"| {r.name} ({r.description}) | {r.paper} | {r.successes} / {r.trials} | "
+                         f"{100 * lo:.0f}-{100 * hi:.0f} % | {t} | {modes} |")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict:
+        return {"scenarios": [r.as_dict() for r in self.scenarios], "wall_time_s": self.wall_time,
+                "ran": self.ran, "skipped": self.skipped, "db": str(self.out / "reproduce.db")}
+
+
+def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCENARIOS, design: str = "paper",
+              plots: bool = True, progress: bool | None = None) -> ReproductionResult:
+    """Run (or resume) the reproduction into folder ``out``; see the module docs."""
+    from climbcap.sweep import make_engine, run_sweep, spec_from_dict, wilson_interval
+    from climbcap.sweep.store import ResultStore
+
+    from .scenarios import scenario
+    chosen = [scenario(name) for name in scenarios]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    db = out / "reproduce.db"
+    specs = [spec_from_dict(scenario_spec(s, design, trials)) for s in chosen]   # all checked first
+    plans = [spec.plan() for spec in specs]
+    start = time.perf_counter()
+    ran = skipped = 0
+    engine = make_engine(workers)
+    try:
+        for spec, plan in zip(specs, plans):
+            run = run_sweep(spec, db, engine=engine, progress=progress, plan=plan)
+            ran += run.ran
+            skipped += run.skipped
+    finally:
+        engine.close()
+    results = []
+    with ResultStore(db, create=False) as store:
+        for s, plan in zip(chosen, plans):
+            rows = [store.row(k) for k in plan.keys]
+            rows = [r for r in rows if r is not None]
+            wins = [r for r in rows if r["success"]]
+            outcomes: dict[str, int] = {}
+            for r in rows:
+                outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+            times = [r["time_to_success"] for r in wins if r["time_to_success"] is not None]
+            results.append(ScenarioResult(
+                s.name, s.description, s.paper, s.paper_successes, len(rows), len(wins),
+                tuple(wilson_interval(len(wins), len(rows))), sum(times) / len(times) if times else None,
+                outcomes, [r["key"] for r in rows]))
+        result = ReproductionResult(results, out, time.perf_counter() - start, ran, skipped)
+        if plots:
+            result.files.update(_plots(store, results, out))
+    result.files["markdown"] = out / "reproduce.md"
+    result.files["json"] = out / "reproduce.json"
+    result.files["markdown"].write_text("# Reproduction: paper vs simulation\n\n" + result.markdown() + "\n")
+    result.files["json"].write_text(json.dumps(result.as_dict(), indent=2) + "\n")
+    return result
+
+
+def _plots(store, results, out: Path) -> dict[str, Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    files = {}
+    climbing = [r for r in results if r.name.startswith(("box-", "cylinders-", "open-loop-box-"))]
+    if climbing:
+        fig, axes = plt.subplots(1, len(climbing), figsize=(3.2 * len(climbing), 3.2), sharey=True, squeeze=False)
+        for ax, r in zip(axes[0], climbing):
+            for key in r.keys:
+                series = store.series(key)
+                row = store.row(key)
+                if series is None:
+                    continue
+                x = series["centre"][:, 0] - series["centre"][0, 0]
+                ax.plot(series["time"], x, color="tab:green" if row["success"] else "tab:red", lw=0.8)
+            ax.set_title(f"{r.name}\n{r.successes}/{r.trials} (paper: {r.paper})", fontsize=8)
+            ax.set_xlabel("time (s)")
+        axes[0][0].set_ylabel("forward displacement (m)")
+        fig.suptitle("Fig. 9B style: green = success, red = failure", fontsize=9)
+        fig.tight_layout()
+        files["fig9"] = out / "fig9_displacement.png"
+        fig.savefig(files["fig9"], dpi=110)
+        plt.close(fig)
+    if any(r.name == "box-15" for r in results):
+        from climbcap.gait import PAPER_GAIT
+        from climbcap.presets import preset
+
+        from .plots import plot_decisions, save
+        from .scenarios import scenario
+        from .trial import run_trial
+        trial = run_trial(scenario("box-15").trial(preset("paper"), PAPER_GAIT, seed=0))
+        files["fig8"] = save(plot_decisions(trial.log, trial.series), out / "fig8_box15.png")
+    return files
