@@ -184,7 +184,7 @@ def test_sweep_command_json_summary_and_resume(swept, capsys):
     assert sum(s["outcomes"].values()) == 8 and s["engine"] == "serial (in-process)"
     code, out, err = run(capsys, "sweep", str(d / "s.toml"), "--db", str(d / "r.db"), "--workers", "1")
     assert code == 0 and "8 already in" in out and "0 ran" in out, out + err
-    code, out, _ = run(capsys, "sweep", str(d / "s.toml"), "--db", str(d / "r.db"), "--dry-run")
+    code, out, _ = run(capsys, "sweep", str(d / "s.toml"), "--out", str(d / "r.db"), "--dry-run")   # --out = --db
     assert code == 0 and "8 trials (height 2 x controller 2 x seed 2)" in out and "8 already in" in out
 
 

@@ -273,3 +273,21 @@ def test_config_holds_every_simsettings_and_trialconfig_field():
     config = spec_from_dict(BOX).plan().trials[0].config
     assert set(config["settings"]) == {f.name for f in dataclasses.fields(SimSettings)}
     assert set(config) == {f.name for f in dataclasses.fields(TrialConfig)}
+
+
+def test_trials_per_point_is_seeds_zero_to_n():
+    plan = spec_from_dict(_spec(trials=3)).plan()
+    assert len(plan) == 2 * 3 and sorted({t.grid["seed"] for t in plan.trials}) == [0, 1, 2]
+
+
+@pytest.mark.parametrize("trials", [0, -2, "3", 2.5, True])
+def test_bad_trials_per_point_names_the_field(trials):
+    with pytest.raises(SweepSpecError) as info:
+        spec_from_dict(_spec(trials=trials))
+    assert info.value.field == "trials"
+
+
+def test_trials_and_a_seed_axis_conflict():
+    with pytest.raises(SweepSpecError, match="both set the seeds") as info:
+        spec_from_dict(_spec(trials=2, axes={"seed": [4, 5]}))
+    assert info.value.field == "trials"

@@ -52,7 +52,8 @@ def add_sweep_parsers(subparsers) -> None:
                               description=_SWEEP_DESCRIPTION, epilog=_SWEEP_EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("spec", help="sweep spec (TOML)")
-    p.add_argument("--db", metavar="PATH", help="results database (default: SPEC_NAME.db here)")
+    p.add_argument("--out", "--db", dest="db", metavar="PATH",
+                   help="results database (default: SPEC_NAME.db here); --db is the same")
     p.add_argument("--workers", metavar="N", help="process-pool workers; -1 every core (default), 1 serial")
     p.add_argument("--dask-local", metavar="N", help="run on a new Dask LocalCluster of N workers")
     p.add_argument("--scheduler", metavar="ADDR", help="run on the Dask scheduler at ADDR (tcp://host:port)")

@@ -6,6 +6,7 @@ A spec is a TOML file (:func:`load_spec`) or a dict (:func:`spec_from_dict`)::
     design = "paper"                    # built-in preset, or a design TOML (relative to the spec)
     scenario = "box"                    # obstacle spec string (sim/obstacles.py); "none": flat ground
     rng = 0                             # seed of the per-trial draws of distribution axes
+    trials = 5                          # trials per grid point: seeds 0 .. 4 (or axes.seed)
 
     [axes]
     height = [0.05, 0.10, 0.15]         # a list: one dimension of the grid
@@ -66,7 +67,7 @@ __all__ = ["SweepSpecError", "Axis", "BoundSpec", "SweepSpec", "PlannedTrial", "
            "load_spec", "spec_from_dict", "SIM_AXES"]
 
 FLAT = ("none", "flat")
-TOP_KEYS = ("name", "design", "scenario", "rng", "axes", "settings", "bound")
+TOP_KEYS = ("name", "design", "scenario", "rng", "trials", "axes", "settings", "bound")
 _OBJECT_FIELDS = ("design", "obstacle", "gait", "settings")
 SIM_AXES = {
     "height": "obstacle height, m (> 0): the scenario's height field",
@@ -743,6 +744,14 @@ def spec_from_dict(data: dict, *, path: str | Path | None = None,
             axes.append(_parse_axis(k, v, seen))
         except SweepSpecError as exc:
             raise SweepSpecError(exc.field, exc.message, path) from None
+    trials = data.get("trials")
+    if trials is not None:
+        if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+            raise SweepSpecError("trials", f"must be an integer >= 1 (seeds 0 .. trials-1 per grid point), "
+                                 f"got {trials!r}", path)
+        if "seed" in seen or any(a.name == "seed" for a in axes):
+            raise SweepSpecError("trials", "and axes.seed both set the seeds; give one of them", path)
+        axes.append(_parse_axis("seed", f"range({trials})", seen))
     axes = tuple(axes)
     by_name = {a.name: a for a in axes}
     settings = _check_settings(data.get("settings"), path)
