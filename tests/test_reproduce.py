@@ -1,0 +1,43 @@
+"""climbcap reproduce: the paper's experiments as sweeps into one store, a table and plots;
+a rerun resumes without running a finished trial again."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cli_run import run
+
+
+def test_reproduce_writes_the_table_and_resumes(tmp_path, capsys):
+    out = tmp_path / "rep"
+    code, text, err = run(capsys, "reproduce", "--trials", "2", "--scenarios", "open-loop-box-5",
+                          "--out", str(out), "--no-plots", "--json")
+    assert code == 0, err
+    summary = json.loads(text)
+    (row,) = summary["scenarios"]
+    assert row["name"] == "open-loop-box-5" and row["trials"] == 2 and row["paper"] == "passes"
+    assert 0 <= row["successes"] <= 2 and sum(row["outcomes"].values()) == 2
+    assert summary["ran"] == 2 and summary["skipped"] == 0
+    table = (out / "reproduce.md").read_text()
+    assert "| open-loop-box-5" in table and "Wilson" in table
+    assert json.loads((out / "reproduce.json").read_text())["scenarios"][0]["trials"] == 2
+    code, text, _ = run(capsys, "reproduce", "--trials", "2", "--scenarios", "open-loop-box-5",
+                        "--out", str(out), "--no-plots", "--json")
+    again = json.loads(text)
+    assert code == 0 and again["ran"] == 0 and again["skipped"] == 2
+    assert again["scenarios"][0]["successes"] == row["successes"]
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--scenarios", "box-99"], "unknown scenario"),
+    (["--trials", "0"], "--trials"),
+    (["--trials", "2.5"], "--trials"),
+    (["--workers", "0"], "--workers"),
+    (["--scenarios", ","], "names no scenario"),
+])
+def test_bad_input_is_one_line(tmp_path, capsys, argv, needle):
+    code, _, err = run(capsys, "reproduce", "--out", str(tmp_path / "x"), *argv)
+    assert code == 2 and err.count("\n") == 1 and needle in err, err
+    assert not (tmp_path / "x").exists()
