@@ -14,7 +14,7 @@ pay for MuJoCo, Pinocchio and SciPy until a simulation runs.
 
 from __future__ import annotations
 
-import importlib
+from climbcap._lazy import lazy_namespace
 
 _EXPORTS = {
     "mjcf": ("ROBOT_ROOT", "SimModelError", "SimSettings", "compile_model", "robot_spec", "scene_spec"),
@@ -24,20 +24,7 @@ _EXPORTS = {
     "sensors": ("CapacitanceModel", "FsrModel", "SensorSynthesizer", "geom_normal_forces"),
     "trial": ("CONTROLLERS", "TimeSeries", "TrialConfig", "TrialResult", "make_controller", "run_trial"),
     "video": ("VideoError", "record_video"),
+    "scenarios": ("Scenario", "SCENARIOS", "ScenarioError", "scenario"),
+    "reproduce": ("reproduce",),
 }
-_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
-
-__all__ = [name for names in _EXPORTS.values() for name in names]
-
-
-def __getattr__(name: str):
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__all__ = lazy_namespace(__name__, globals(), _EXPORTS)

@@ -13,3 +13,16 @@ def run(capsys, *argv: str) -> tuple[int, str, str]:
         code = exc.code
     out, err = capsys.readouterr()
     return code, out, err
+
+
+def assert_one_error_line(code: int, out: str, err: str, *needles: str) -> None:
+    """Exit status 2, nothing on stdout, and exactly one ``climbcap: error:`` line on
+    stderr (no traceback) holding every needle."""
+    assert code == 2, err
+    assert out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("climbcap: error: "), err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in lines[0], (needle, err)

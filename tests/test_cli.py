@@ -16,7 +16,7 @@ from climbcap.cli import main
 from climbcap.design_io import design_from_dict, save_design, with_overrides
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
-from cli_run import run
+from cli_run import assert_one_error_line, run
 
 
 # ------------------------------------------------------------------ helpers
@@ -43,15 +43,7 @@ def _walk_numbers(obj):
         yield obj
 
 
-def _assert_one_error_line(code: int, out: str, err: str, *needles: str) -> None:
-    assert code == 2
-    assert out == ""
-    lines = err.splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("climbcap: error: "), err
-    assert "Traceback" not in err
-    for needle in needles:
-        assert needle in lines[0], (needle, err)
+_assert_one_error_line = assert_one_error_line
 
 
 def _assert_usage_error(code: int, out: str, err: str, *needles: str) -> None:

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from cli_run import run
+from cli_run import assert_one_error_line, run
 
 SHORT = ("--cycles", "0.5")
 
@@ -25,15 +25,7 @@ def _sim_json(capsys, *argv: str) -> dict:
     return json.loads(out, parse_constant=_no_constants)
 
 
-def _assert_one_error_line(code: int, out: str, err: str, *needles: str) -> None:
-    assert code == 2, err
-    assert out == ""
-    lines = err.splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("climbcap: error: "), err
-    assert "Traceback" not in err
-    for needle in needles:
-        assert needle in lines[0], (needle, err)
+_assert_one_error_line = assert_one_error_line
 
 
 def _no_trial(*args, **kwargs):

@@ -19,7 +19,7 @@ does not import MuJoCo, Pinocchio, Dask or pandas.
 
 from __future__ import annotations
 
-import importlib
+from climbcap._lazy import lazy_namespace
 
 _EXPORTS = {
     "spec": ("SweepSpecError", "SweepSpec", "Axis", "BoundSpec", "Plan", "PlannedTrial",
@@ -34,19 +34,4 @@ _EXPORTS = {
     "report": ("SweepReport", "build_report"),
     "export": ("results_frame", "export_results"),
 }
-_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
-
-__all__ = [name for names in _EXPORTS.values() for name in names]
-
-
-def __getattr__(name: str):
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__all__ = lazy_namespace(__name__, globals(), _EXPORTS)
