@@ -31,10 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from climbcap.sweep.engines import DaskEngine, ProcessEngine, SerialEngine
-from climbcap.sweep.runner import run_sweep
-from climbcap.sweep.spec import spec_from_dict
-from climbcap.sweep.store import METRICS, ResultStore
+from sim.sweep.engines import DaskEngine, ProcessEngine, SerialEngine
+from sim.sweep.runner import run_sweep
+from sim.sweep.spec import spec_from_dict
+from sim.sweep.store import METRICS, ResultStore
 
 
 def _spec(trials: int):

@@ -198,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     from sim.cli import add_reproduce_parser, add_sim_parser    # stdlib-only; MuJoCo loads when it runs
     add_sim_parser(sub)
     add_reproduce_parser(sub)
-    from .sweep.cli import add_sweep_parsers         # stdlib-only; Dask, pandas load when they run
+    from sim.sweep.cli import add_sweep_parsers         # stdlib-only; Dask, pandas load when they run
     add_sweep_parsers(sub)
     return parser
 

@@ -1,5 +1,5 @@
 """``climbcap reproduce``: the paper's experiments (:mod:`sim.scenarios`) over many seeds,
-as sweeps (:mod:`climbcap.sweep`) into one durable store, and a paper-vs-simulation table.
+as sweeps (:mod:`sim.sweep`) into one durable store, and a paper-vs-simulation table.
 
 Each scenario becomes a sweep over ``trials`` seeds with the reproduction's randomization
 drawn per trial: start offset uniform in +-2 cm, heading in +-3 deg, friction in +-10 %
@@ -30,7 +30,7 @@ _YAW = math.radians(3.0)
 
 
 def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float = 0.5) -> dict:
-    """The sweep spec (a dict for :func:`climbcap.sweep.spec_from_dict`) of ``trials``
+    """The sweep spec (a dict for :func:`sim.sweep.spec_from_dict`) of ``trials``
     randomized runs of ``scenario`` (a :class:`sim.scenarios.Scenario`)."""
     axes = {"controller": [scenario.controller], "seed": f"range({trials})", "cycles": float(scenario.cycles),
             "start_offset": "uniform(-0.02,0.02)", "yaw": f"uniform({-_YAW!r},{_YAW!r})",
@@ -91,8 +91,8 @@ class ReproductionResult:
 def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCENARIOS, design: str = "paper",
               plots: bool = True, progress: bool | None = None) -> ReproductionResult:
     """Run (or resume) the reproduction into folder ``out``; see the module docs."""
-    from climbcap.sweep import make_engine, run_sweep, spec_from_dict, wilson_interval
-    from climbcap.sweep.store import ResultStore
+    from sim.sweep import make_engine, run_sweep, spec_from_dict, wilson_interval
+    from sim.sweep.store import ResultStore
 
     from .scenarios import scenario
     chosen = [scenario(name) for name in scenarios]

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from climbcap.bounds import analyze
-from climbcap.sweep.probabilistic import bound_distribution, p_climb, predicted_bound, step
+from sim.sweep.probabilistic import bound_distribution, p_climb, predicted_bound, step
 from sim.distributions import Normal, Uniform
 
 HEIGHTS = np.linspace(0.0, 0.4, 81)

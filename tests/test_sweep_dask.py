@@ -11,10 +11,10 @@ import signal
 import pytest
 
 from cli_run import run
-from climbcap.sweep.engines import DaskEngine, SerialEngine
-from climbcap.sweep.runner import run_sweep
-from climbcap.sweep.spec import spec_from_dict
-from climbcap.sweep.store import METRICS, ResultStore
+from sim.sweep.engines import DaskEngine, SerialEngine
+from sim.sweep.runner import run_sweep
+from sim.sweep.spec import spec_from_dict
+from sim.sweep.store import METRICS, ResultStore
 
 distributed = pytest.importorskip("distributed")
 

@@ -10,11 +10,11 @@ import math
 import numpy as np
 import pytest
 
-from climbcap.sweep.report import build_report
-from climbcap.sweep.spec import spec_from_dict
-from climbcap.sweep.stats import fit_logistic, simulated_limit, wilson_interval
-from climbcap.sweep.store import ResultStore
-from climbcap.sweep.worker import error_record
+from sim.sweep.report import build_report
+from sim.sweep.spec import spec_from_dict
+from sim.sweep.stats import fit_logistic, simulated_limit, wilson_interval
+from sim.sweep.store import ResultStore
+from sim.sweep.worker import error_record
 
 
 # ------------------------------------------------------------------ Wilson
@@ -167,6 +167,6 @@ def test_report_with_a_probabilistic_bound(known_db):
 
 
 def test_bad_grouping_axis(known_db):
-    from climbcap.sweep.report import ReportError
+    from sim.sweep.report import ReportError
     with pytest.raises(ReportError, match="--by mu: not a grid axis"):
         build_report(known_db, by=["mu"])

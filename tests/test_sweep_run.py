@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from cli_run import run
-from climbcap.sweep.engines import ProcessEngine, SerialEngine
-from climbcap.sweep.runner import run_sweep
-from climbcap.sweep.spec import spec_from_dict
-from climbcap.sweep.store import METRICS, ResultStore
+from sim.sweep.engines import ProcessEngine, SerialEngine
+from sim.sweep.runner import run_sweep
+from sim.sweep.spec import spec_from_dict
+from sim.sweep.store import METRICS, ResultStore
 
 MIXED = {"scenario": "box", "axes": {"height": [0.03, 0.05], "controller": ["feedback", "open-loop-flat"],
                                      "seed": [0, 1], "cycles": 0.3, "mu": "uniform(0.45,0.55)"}}
@@ -138,7 +138,7 @@ def test_sigkill_mid_sweep_then_rerun_loses_and_repeats_nothing(tmp_path):
     assert done.returncode == 0, done.stderr
     assert f"{len(before)} already in" in done.stdout
     after, store = _rows(db)
-    from climbcap.sweep.spec import load_spec
+    from sim.sweep.spec import load_spec
     assert set(after) == set(load_spec(spec).plan().keys) and len(after) == 24
     assert all(r["attempt"] == 1 for r in after.values())                 # none ran twice
     for k, r in before.items():                                           # none lost or redone
@@ -241,7 +241,7 @@ def test_report_command_writes_markdown_json_and_png(swept, capsys):
 def test_bad_input_is_one_error_line_before_anything_runs(swept, capsys, monkeypatch, argv, needles):
     d, _ = swept
     (d / "bad.toml").write_text('scenario = "box"\n[axes]\nheight = []\n')
-    import climbcap.sweep.worker as worker
+    import sim.sweep.worker as worker
     monkeypatch.setattr(worker, "run_one", lambda *a: pytest.fail("a trial ran before the error"))
     code, out, err = run(capsys, *[a.format(d=d) for a in argv])
     _assert_one_error_line(code, out, err, *needles)

@@ -9,8 +9,8 @@ import math
 
 import pytest
 
-from climbcap.sweep.keys import canonical_json, trial_key
-from climbcap.sweep.spec import SweepSpecError, load_spec, spec_from_dict
+from sim.sweep.keys import canonical_json, trial_key
+from sim.sweep.spec import SweepSpecError, load_spec, spec_from_dict
 
 BOX = {"scenario": "box", "axes": {"height": [0.05, 0.10], "cycles": 0.3}}
 
@@ -41,7 +41,7 @@ def test_plan_is_the_grid_product_in_spec_order():
 
 def test_axes_reach_the_trial_config_design_gait_and_settings(paper):
     from climbcap.gait import PAPER_GAIT
-    from climbcap.sweep.worker import build_trial_config
+    from sim.sweep.worker import build_trial_config
     spec = spec_from_dict(_spec(axes={"mu": 0.3, "legs.length": 0.09, "design.body.segment_pitch": 0.19,
                                       "vertical_amplitude": 0.4, "gait.duty_factor": 0.6,
                                       "settings.timestep": 0.001, "yaw": 0.1, "start_offset": 0.02,

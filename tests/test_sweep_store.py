@@ -7,8 +7,8 @@ import sqlite3
 import numpy as np
 import pytest
 
-from climbcap.sweep.spec import spec_from_dict
-from climbcap.sweep.store import METRICS, ResultStore, SweepStoreError
+from sim.sweep.spec import spec_from_dict
+from sim.sweep.store import METRICS, ResultStore, SweepStoreError
 
 FLAT = {"scenario": "none", "axes": {"seed": [0, 1, 2], "cycles": 0.2}}
 
@@ -50,7 +50,7 @@ def test_a_repeated_key_keeps_the_first_result_and_counts_the_attempt(tmp_path):
 
 
 def test_errors_have_no_series_and_can_be_replaced(tmp_path):
-    from climbcap.sweep.worker import error_record
+    from sim.sweep.worker import error_record
     with ResultStore(tmp_path / "r.db") as store:
         store.record(error_record("k", "DesignError: bad"), grid={}, draws={}, config={})
         row = store.row("k")
@@ -77,7 +77,7 @@ def test_opening_what_is_not_a_results_database(tmp_path):
 
 
 def test_resume_skips_recorded_trials_and_runs_only_new_ones(tmp_path):
-    from climbcap.sweep.runner import run_sweep
+    from sim.sweep.runner import run_sweep
     db = tmp_path / "r.db"
     first = run_sweep(spec_from_dict(FLAT), db)
     assert (first.planned, first.skipped, first.ran) == (3, 0, 3) and first.outcomes == {"walked": 3}

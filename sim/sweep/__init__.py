@@ -1,19 +1,19 @@
 """Sweeps: many simulated trials over a grid of obstacle heights, controllers, seeds,
 friction and design parameters, stored durably and reported against the predicted bound.
 
-* :mod:`~climbcap.sweep.spec`: the spec (TOML) and the plan of trials it expands to;
-* :mod:`~climbcap.sweep.keys`: a trial's key, the hash of its full configuration;
-* :mod:`~climbcap.sweep.worker`: one trial from its configuration (in any process);
-* :mod:`~climbcap.sweep.engines`: serial, process pool and Dask execution;
-* :mod:`~climbcap.sweep.store`: the SQLite store (one row per finished trial) and series;
-* :mod:`~climbcap.sweep.runner`: :func:`run_sweep` (plan, skip what is done, run, commit);
-* :mod:`~climbcap.sweep.stats`: Wilson intervals and the logistic fit;
-* :mod:`~climbcap.sweep.probabilistic`: the Monte Carlo bound P(climb h) = P(H_max >= h);
-* :mod:`~climbcap.sweep.report`: markdown, JSON and PNG reports;
-* :mod:`~climbcap.sweep.export`: CSV and Parquet export (pandas);
-* :mod:`~climbcap.sweep.cli`: ``climbcap sweep``, ``climbcap results export``, ``climbcap report``.
+* :mod:`~sim.sweep.spec`: the spec (TOML) and the plan of trials it expands to;
+* :mod:`~sim.sweep.keys`: a trial's key, the hash of its full configuration;
+* :mod:`~sim.sweep.worker`: one trial from its configuration (in any process);
+* :mod:`~sim.sweep.engines`: serial, process pool and Dask execution;
+* :mod:`~sim.sweep.store`: the SQLite store (one row per finished trial) and series;
+* :mod:`~sim.sweep.runner`: :func:`run_sweep` (plan, skip what is done, run, commit);
+* :mod:`~sim.sweep.stats`: Wilson intervals and the logistic fit;
+* :mod:`~sim.sweep.probabilistic`: the Monte Carlo bound P(climb h) = P(H_max >= h);
+* :mod:`~sim.sweep.report`: markdown, JSON and PNG reports;
+* :mod:`~sim.sweep.export`: CSV and Parquet export (pandas);
+* :mod:`~sim.sweep.cli`: ``climbcap sweep``, ``climbcap results export``, ``climbcap report``.
 
-Names load on first use, so ``import climbcap.sweep`` (and the command line's parser)
+Names load on first use, so ``import sim.sweep`` (and the command line's parser)
 does not import MuJoCo, Pinocchio, Dask or pandas.
 """
 

@@ -1,7 +1,7 @@
 """Trial keys: a SHA-256 of the canonical JSON of a trial's full configuration and the
 versions that ran it.
 
-The configuration (see :mod:`climbcap.sweep.spec`) holds the design as a dict
+The configuration (see :mod:`sim.sweep.spec`) holds the design as a dict
 (``dataclasses.asdict``), the gait, the obstacle spec string (None: flat ground), the
 controller, seed, cycles, start offsets, control rate and the MuJoCo settings
 (``dataclasses.asdict(SimSettings)``). The versions are climbcap's ``__version__`` and

@@ -8,11 +8,11 @@ design path, ...; ``by=`` picks the axes; trials are pooled over the rest). For 
   ``diverged`` trials are not results and are counted apart; heights drawn from a
   distribution are binned);
 * the simulated limit, the highest height with at least 50 % success, and a logistic
-  fit's H50 (:func:`climbcap.sweep.stats.fit_logistic`, which says when it is degenerate);
+  fit's H50 (:func:`sim.sweep.stats.fit_logistic`, which says when it is degenerate);
 * the predicted H_max of :func:`climbcap.bounds.analyze` for the group's design and
   gait (several designs, e.g. mu drawn per trial: their range, and the share of trial
   designs with H_max >= h);
-* the probabilistic bound P(climb h) = P(H_max >= h) (:mod:`climbcap.sweep.probabilistic`)
+* the probabilistic bound P(climb h) = P(H_max >= h) (:mod:`sim.sweep.probabilistic`)
   when distributions are given: ``bound=`` here, the spec's ``[bound]`` table, or else
   the sweep's own design axes drawn from distributions.
 
@@ -80,7 +80,7 @@ class GroupReport:
     fit: LogisticFit | None = None
     predicted: dict | None = None
     bound: object = None
-    """A :class:`~climbcap.sweep.probabilistic.BoundDistribution`, or None."""
+    """A :class:`~sim.sweep.probabilistic.BoundDistribution`, or None."""
     p_source: str = ""
     trial_h_max: np.ndarray | None = None
     speed: dict | None = None

@@ -48,11 +48,11 @@ class SweepRun:
 def run_sweep(spec, db: str | Path, *, engine=None, workers: int = 1, progress: bool | None = False,
               retry_errors: bool = False, on_record: Callable[[dict], None] | None = None,
               plan=None) -> SweepRun:
-    """Run every trial of ``spec`` (a :class:`~climbcap.sweep.spec.SweepSpec`) that
+    """Run every trial of ``spec`` (a :class:`~sim.sweep.spec.SweepSpec`) that
     ``db`` does not hold yet.
 
-    ``engine``: an engine of :mod:`climbcap.sweep.engines` (closed by the caller), or
-    None for :func:`~climbcap.sweep.engines.make_engine(workers)` (closed here);
+    ``engine``: an engine of :mod:`sim.sweep.engines` (closed by the caller), or
+    None for :func:`~sim.sweep.engines.make_engine(workers)` (closed here);
     ``progress``: a tqdm bar on stderr (None: only where stderr is a terminal);
     ``retry_errors``: run again the trials recorded as errors (their rows are replaced);
     ``on_record(record)``: called after each trial is committed.

@@ -38,7 +38,7 @@ from a generator seeded by the trial's grid point and ``rng``, so a rerun (or a 
 with more grid points) draws the same values for the same point.
 
 The plan is the product of the list axes, in spec order; each trial gets its draws and
-its full configuration (:mod:`climbcap.sweep.keys`), whose hash is the trial's key.
+its full configuration (:mod:`sim.sweep.keys`), whose hash is the trial's key.
 
 Checked before any trial starts (:class:`SweepSpecError`, naming the field): the layout
 (unknown keys and axes, empty or duplicate values, wrong types), the scenario, the

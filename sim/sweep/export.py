@@ -2,7 +2,7 @@
 
 One row per trial; the columns are the trial's axis values (``height``, ``controller``,
 ``seed``, ``mu``, ``legs.length``, ... from its grid and draws), then ``key``,
-``outcome``, ``reason``, ``success`` and the metrics of :mod:`climbcap.sweep.store`, the
+``outcome``, ``reason``, ``success`` and the metrics of :mod:`sim.sweep.store`, the
 bookkeeping (``run``, ``attempt``, ``retries``, ``finished_at``, ``series``: the npz
 path relative to the database's folder) and ``config`` / ``versions`` as JSON text.
 """

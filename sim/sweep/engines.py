@@ -1,7 +1,7 @@
 """Execution engines: where a sweep's trials run. None of them stores anything.
 
 Every engine has one method, ``run(tasks, handle)``: it runs each :class:`Task` (a
-key and a configuration dict) through :func:`climbcap.sweep.worker.run_one` and calls
+key and a configuration dict) through :func:`sim.sweep.worker.run_one` and calls
 ``handle(record)`` in the calling (parent) process as each trial finishes, in completion
 order; ``close()`` frees what the engine started.
 
@@ -115,7 +115,7 @@ class ProcessEngine:
         self.method = method
         ctx = mp.get_context(method)
         if method == "forkserver":
-            ctx.set_forkserver_preload(["climbcap.sweep.worker", "sim.trial"])
+            ctx.set_forkserver_preload(["sim.sweep.worker", "sim.trial"])
         return ctx
 
     def _new_pool(self):
@@ -220,7 +220,7 @@ class ProcessEngine:
 
 
 LOCAL_CONFIG = {
-    "distributed.worker.preload": ["climbcap.sweep.worker", "sim.trial"],
+    "distributed.worker.preload": ["sim.sweep.worker", "sim.trial"],
     "distributed.worker.profile.enabled": False,
     "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1,
                                             "OPENBLAS_NUM_THREADS": 1},
