@@ -37,7 +37,6 @@ _NO_HEIGHT = {
 DEFAULT_OBSTACLE = "box"
 DEFAULT_HEIGHT = 0.10
 DEFAULT_CYCLES = 10.0
-_FLAT = ("none", "flat")
 
 _DESCRIPTION = """\
 Run one climbing trial in MuJoCo with the paper's protocol: the robot (the design, built
@@ -187,19 +186,14 @@ def _sets_param(cls, rest: str, spec: str, name: str) -> bool:
 
 def _obstacle(spec: str, height_text):
     """(obstacle or None, its canonical spec string) from ``--obstacle`` and ``--height``."""
-    from .obstacles import OBSTACLES, ObstacleError, parse_obstacle
+    from .obstacles import OBSTACLES, obstacle_kind, parse_obstacle
     text = spec.strip()
     name, sep, rest = text.partition(":")
-    kind = name.strip().lower()
-    if kind in _FLAT:
-        if sep:
-            raise ObstacleError("--obstacle", f"{kind} (flat ground) takes no parameters, got {spec!r}", spec)
+    kind = obstacle_kind(text, "--obstacle")
+    if kind is None:
         if height_text is not None:
-            raise _error(f"--height needs an obstacle, but --obstacle {kind} is flat ground")
+            raise _error(f"--height needs an obstacle, but --obstacle {name.strip().lower()} is flat ground")
         return None, None
-    if kind not in OBSTACLES:
-        raise ObstacleError("--obstacle", f"{kind!r} is not a known obstacle; known: "
-                            f"{', '.join(OBSTACLES)}, or none (flat ground)", spec)
     cls = OBSTACLES[kind]
     field = HEIGHT_FIELDS.get(kind)
     if height_text is not None:

@@ -48,7 +48,7 @@ __all__ = [
     "ObstacleError", "ObstacleInfo", "Obstacle",
     "Box", "BundledCylinders", "TwoBoxes", "CylinderPile", "PipeWithRocks",
     "PilePiece", "Rock",
-    "OBSTACLES", "parse_obstacle", "settle", "obstacle_bounds",
+    "OBSTACLES", "FLAT_GROUND", "obstacle_kind", "parse_obstacle", "settle", "obstacle_bounds",
 ]
 
 PREFIX = "obstacle"
@@ -67,6 +67,7 @@ class ObstacleError(ClimbcapError, ValueError):
     def __init__(self, field: str, message: str, value: object = None):
         self.field = field
         self.value = value
+        self.message = message
         super().__init__(f"{field}{'' if message.startswith('=') else ' '}{message}")
 
 
@@ -897,6 +898,26 @@ def _convert(cls, f, text: str):
         return parse_value(t)
     except ValueError as e:
         raise ObstacleError(where, f"cannot be read from {t!r}: {e}", text) from None
+
+
+FLAT_GROUND = ("none", "flat")
+"""Spec strings that mean no obstacle (flat ground)."""
+
+
+def obstacle_kind(spec: str, field: str = "obstacle") -> str | None:
+    """The obstacle kind a spec string names (lower case), or None for flat ground
+    (:data:`FLAT_GROUND`, which takes no parameters). :class:`ObstacleError` on ``field``
+    for an unknown kind or parameters given to flat ground."""
+    name, sep, _ = spec.strip().partition(":")
+    kind = name.strip().lower()
+    if kind in FLAT_GROUND:
+        if sep:
+            raise ObstacleError(field, f"{kind} (flat ground) takes no parameters, got {spec!r}", spec)
+        return None
+    if kind not in OBSTACLES:
+        raise ObstacleError(field, f"{kind!r} is not a known obstacle; known: {', '.join(OBSTACLES)}, "
+                            f"or none (flat ground)", spec)
+    return kind
 
 
 def parse_obstacle(spec: str) -> Obstacle:

@@ -66,7 +66,6 @@ from climbcap.errors import ClimbcapError
 __all__ = ["SweepSpecError", "Axis", "BoundSpec", "SweepSpec", "PlannedTrial", "Plan",
            "load_spec", "spec_from_dict", "SIM_AXES"]
 
-FLAT = ("none", "flat")
 TOP_KEYS = ("name", "design", "scenario", "rng", "trials", "axes", "settings", "bound")
 _OBJECT_FIELDS = ("design", "obstacle", "gait", "settings")
 SIM_AXES = {
@@ -595,18 +594,12 @@ def _check_scenario(value, path) -> str | None:
                              path)
     if not isinstance(value, str) or not value.strip():
         raise SweepSpecError("scenario", f"must be an obstacle spec string or 'none', got {value!r}", path)
-    text = value.strip()
-    name, sep, _ = text.partition(":")
-    kind = name.strip().lower()
-    if kind in FLAT:
-        if sep:
-            raise SweepSpecError("scenario", f"{kind} (flat ground) takes no parameters, got {value!r}", path)
-        return None
-    from sim.obstacles import OBSTACLES
-    if kind not in OBSTACLES:
-        raise SweepSpecError("scenario", f"{kind!r} is not a known obstacle; known: {', '.join(OBSTACLES)}, "
-                             f"or none (flat ground)", path)
-    return text
+    from sim.obstacles import ObstacleError, obstacle_kind
+    try:
+        kind = obstacle_kind(value, "scenario")
+    except ObstacleError as exc:
+        raise SweepSpecError("scenario", exc.message, path) from None
+    return None if kind is None else value.strip()
 
 
 def _probe_heights(axis: Axis) -> list[float]:
