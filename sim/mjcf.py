@@ -75,6 +75,11 @@ class SimSettings:
     timestep: float = 0.002
     impratio: float = 10.0
     noslip_iterations: int = 0
+    sleep: bool = True
+    """Let free obstacle pieces that have come to rest sleep (MuJoCo's island sleeping)
+    until something touches them; the robot never sleeps. A settled pile the robot has
+    not reached costs about a tenth as much per step (67 vs 772 us here); once touched,
+    the pile is awake again. Trials without free pieces are bit-identical either way."""
     solver: str = "PGS"
     """MuJoCo constraint solver: "PGS" (default), "CG" or "Newton". With the dozen
     stance-foot contacts of this robot PGS is about 3.5 x faster per step than Newton
@@ -213,6 +218,7 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
     root = spec.worldbody.add_body(name=ROBOT_ROOT, pos=[x, y, z],
                                    quat=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
     root.add_freejoint(name="root")
+    root.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER        # its servos hold it "at rest" too
     bodies = {int(robot.segment_joint[0]): root}
     _add_inertial(root, model.inertias[int(robot.segment_joint[0])])
     root.add_geom(default=classes["segment"], name="segment_1_box", type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -312,6 +318,8 @@ def _options(spec: mujoco.MjSpec, settings: SimSettings) -> None:
     spec.option.impratio = settings.impratio
     spec.option.noslip_iterations = settings.noslip_iterations
     spec.option.solver = _SOLVERS[settings.solver]
+    if settings.sleep:
+        spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
 
 
 def robot_spec(design: RobotDesign, settings: SimSettings = SimSettings()) -> mujoco.MjSpec:

@@ -113,3 +113,25 @@ def test_tick_count_is_not_inflated_by_rounding(paper):
     from sim.trial import control_ticks
     assert control_ticks(TrialConfig(paper, None, cycles=0.1), 0.002) == (5, 30)
     assert control_ticks(TrialConfig(paper, None, cycles=14), 0.002) == (5, 4200)
+
+
+def test_sleeping_changes_nothing_without_free_pieces(paper):
+    from sim.mjcf import SimSettings
+    from sim.obstacles import Box
+    awake = run_trial(TrialConfig(paper, Box(height=0.1), controller="feedback", cycles=1,
+                                  settings=SimSettings(sleep=False)))
+    asleep = run_trial(TrialConfig(paper, Box(height=0.1), controller="feedback", cycles=1))
+    assert asleep.config.settings.sleep and np.array_equal(awake.series.head, asleep.series.head)
+
+
+def test_a_settled_pile_sleeps_but_the_robot_never_does(paper):
+    import mujoco
+
+    from sim.mjcf import compile_model, scene_spec
+    from sim.obstacles import parse_obstacle, settle
+    spec, _ = scene_spec(paper, obstacle=parse_obstacle("pile"), obstacle_x=0.5, rng=np.random.default_rng(0))
+    model = compile_model(spec)
+    data = mujoco.MjData(model)
+    settle(model, data, 1.5)
+    root = model.body("segment_1").id
+    assert data.body_awake[root] and data.nbody_awake < model.nbody - 1    # pieces asleep
