@@ -40,10 +40,9 @@ def _trial(args):
                          start_offset=float(rng.uniform(-0.02, 0.02)),
                          yaw=float(rng.uniform(-1, 1) * math.radians(3)))
     r = run_trial(config)
-    segments_on = int(np.sum(r.final_segment_heights() > height - 0.02)) if hasattr(r, "final_segment_heights") else None
     return dict(label=label, controller=controller, A_v=av, height=height, seed=seed, outcome=r.outcome,
                 time_to_success=r.time_to_success, max_head_height=r.max_head_height(),
-                head_x=float(r.series.head[-1, 0]), far_x=r.far_x, segments_on_top=segments_on)
+                head_x=float(r.series.head[-1, 0]), far_x=r.far_x)
 
 
 def main(argv=None):

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Scenario", "SCENARIOS", "scenario", "ScenarioError"]
-
 from climbcap.errors import ClimbcapError
+
+__all__ = ["Scenario", "SCENARIOS", "scenario", "ScenarioError"]
 
 
 class ScenarioError(ClimbcapError, ValueError):

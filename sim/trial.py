@@ -15,7 +15,9 @@ beyond the obstacle's far edge. Outcomes:
 * ``"walked"``: no obstacle (flat ground).
 
 The controller runs at ``control_rate`` Hz; between its updates MuJoCo steps at its own
-timestep. Every control tick logs the head joint and the centre of the robot (the mean
+timestep. A scene with free obstacle pieces (a pile) first settles for
+:data:`SETTLE_TIME` with the robot standing, and the clock restarts at 0. Every control
+tick logs the head joint and the centre of the robot (the mean
 of its segment origins) and the controller's decision log rides along.
 """
 
