@@ -1,0 +1,426 @@
+"""The servo bus driver, on dynamixel-sdk (Protocol 2.0): start-up, one SYNC_WRITE of goal
+positions and one FAST_SYNC_READ (or SYNC_READ) of present load/current, velocity and
+position per control tick, torque off.
+
+dynamixel-sdk is used as it is (``PortHandler``, ``Protocol2PacketHandler``,
+``GroupSyncWrite``, ``GroupSyncRead``), with these fixes for its known pitfalls, each
+applied here and nowhere else:
+
+* **busy polling**: the SDK reads the port in a loop with ``timeout=0``, spinning a core
+  while it waits for a reply; :class:`QuietPortHandler` (a ``PortHandler`` subclass)
+  waits in ``select`` for at most :data:`POLL_S` when no byte is there;
+* **timeouts**: the SDK's module global ``port_handler.LATENCY_TIMER`` (16 ms) sets every
+  reply timeout (``2 x LATENCY_TIMER + 2 ms`` + wire time); it is set from
+  ``[bus] latency_timer_ms`` when the port opens;
+* **port left busy**: an exception between the SDK's send and receive leaves
+  ``port.is_using`` set and every later call fails with COMM_PORT_BUSY; every call here
+  clears it afterwards;
+* **errors dropped by group reads**: ``GroupSyncRead.rxPacket`` discards each servo's
+  error byte, so a hardware-error alert would go unseen; the group packet is sent by
+  the SDK and the replies are received with the SDK's ``readRx`` / ``rxPacket``
+  here, keeping the error bytes;
+* **FAST_SYNC_READ and stuffing**: the SDK does not remove byte stuffing from a fast
+  sync read reply (``rxPacket(port, True)`` skips ``removeStuffing``), so data holding
+  ``FF FF FD`` (e.g. load -1 then velocity -3) shifts every later servo; the reply is
+  unstuffed here with the SDK's own ``removeStuffing`` before it is split;
+* **unsigned values**: the SDK returns registers unsigned; signed ones are converted.
+
+All bus I/O happens on the calling thread (the real-time loop's); the class is not
+thread-safe. Positions are raw ticks here; :mod:`hardware.plant` converts to radians.
+"""
+
+from __future__ import annotations
+
+import select
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import RobotConfig
+from .control_table import (ADDR, OPERATING_MODE_POSITION, describe_hardware_error, model_by_number, signed)
+from .errors import BusError, ModelMismatchError, PortError, ServoError
+
+__all__ = ["ServoBus", "BusState", "PingResult", "StartupReport", "QuietPortHandler", "POLL_S",
+           "READ_ADDRESS", "READ_LENGTH", "wire_time"]
+
+POLL_S = 0.0005
+"""Longest wait in ``select`` per SDK read poll, s."""
+READ_ADDRESS = ADDR["present_load"]
+"""Start of the per-tick read: Present Load/Current (2 B), Velocity (4 B), Position (4 B)."""
+READ_LENGTH = 10
+
+
+def wire_time(nbytes: int, baudrate: int) -> float:
+    """Seconds ``nbytes`` take on a UART at ``baudrate`` (8N1: 10 bits per byte)."""
+    return nbytes * 10.0 / baudrate
+
+
+def _sdk():
+    import dynamixel_sdk
+    return dynamixel_sdk
+
+
+def _port_handler_class():
+    sdk = _sdk()
+
+    class QuietPortHandler(sdk.PortHandler):
+        """``PortHandler`` that sleeps in ``select`` instead of spinning while it waits for
+        bytes, and counts the bytes it sends and receives (``tx_bytes``, ``rx_bytes``)."""
+
+        tx_bytes = 0
+        rx_bytes = 0
+
+        def readPort(self, length):
+            data = self.ser.read(length)
+            if not data:
+                select.select([self.ser.fd], [], [], POLL_S)
+                data = self.ser.read(length)
+            self.rx_bytes += len(data)
+            return data
+
+        def writePort(self, packet):
+            n = self.ser.write(bytes(packet))
+            self.tx_bytes += n or 0
+            return n
+
+    return QuietPortHandler
+
+
+def QuietPortHandler(port: str):
+    """A :class:`dynamixel_sdk.PortHandler` subclass instance (see module docs)."""
+    return _port_handler_class()(port)
+
+
+@dataclass(frozen=True)
+class PingResult:
+    joint: str
+    dxl_id: int
+    ok: bool
+    model_number: int = 0
+    firmware: int = 0
+    message: str = ""
+
+
+@dataclass
+class StartupReport:
+    """What :meth:`ServoBus.startup` found and set: ``pings``, ``voltages`` (V by ID),
+    ``changed`` (EEPROM registers written, ``(id, name, old, new)``), ``positions`` (ticks)."""
+
+    pings: list[PingResult] = field(default_factory=list)
+    voltages: dict[int, float] = field(default_factory=dict)
+    changed: list[tuple[int, str, int, int]] = field(default_factory=list)
+    positions: dict[int, int] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True)
+class BusState:
+    """One per-tick read, in joint order: ``ok`` (every servo answered), ``position``,
+    ``velocity``, ``effort`` (raw signed, int64 arrays; stale where a read failed),
+    ``alerts`` (IDs whose status had the hardware-error bit), ``result`` (the SDK's
+    communication result text when not ok), ``seconds`` spent on the bus."""
+
+    ok: bool
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    alerts: tuple[int, ...] = ()
+    result: str = ""
+    seconds: float = 0.0
+
+
+class ServoBus:
+    """The servos of ``config`` on serial ``port`` (see module docs)."""
+
+    def __init__(self, config: RobotConfig, port: str):
+        self.config = config
+        self.port_name = port
+        self.ids = list(config.ids)
+        self._names = {j.id: j.name for j in config.joints}
+        self.port = None
+        self.ph = None
+        self._writer = None
+        self._reader = None
+        self._goal_bytes = [b""] * len(self.ids)
+        n = len(self.ids)
+        self._position = np.zeros(n, np.int64)
+        self._velocity = np.zeros(n, np.int64)
+        self._effort = np.zeros(n, np.int64)
+        self._order = None
+        arrays = config.arrays()
+        self._tick_min, self._tick_max = arrays["tick_min"], arrays["tick_max"]
+        self.torque_enabled = False
+        self.reads = 0
+        self.failed_reads = 0
+
+    # ------------------------------------------------------------ port
+    def open(self) -> "ServoBus":
+        import os
+
+        sdk = _sdk()
+        import dynamixel_sdk.port_handler as ph_module
+        ph_module.LATENCY_TIMER = self.config.bus.latency_timer_ms
+        if not os.path.exists(self.port_name):
+            raise PortError(self.port_name, "no such serial port; is the USB adapter plugged in? "
+                            "(list ports with: ls /dev/ttyUSB* /dev/ttyACM* /dev/serial/by-id/)")
+        self.port = QuietPortHandler(self.port_name)
+        self.port.baudrate = self.config.bus.baudrate
+        try:
+            ok = self.port.openPort()
+        except Exception as exc:   # noqa: BLE001 - pyserial raises SerialException/OSError/ValueError
+            raise PortError(self.port_name, f"cannot open the servo bus: {exc}; check the path and "
+                            f"permissions (sudo usermod -aG dialout $USER)") from None
+        if not ok:
+            raise PortError(self.port_name, f"cannot set {self.config.bus.baudrate} baud")
+        self.ph = sdk.PacketHandler(2.0)
+        self._writer = sdk.GroupSyncWrite(self.port, self.ph, ADDR["goal_position"], 4)
+        self._reader = sdk.GroupSyncRead(self.port, self.ph, READ_ADDRESS, READ_LENGTH)
+        for i in self.ids:
+            self._writer.addParam(i, [0, 0, 0, 0])
+            self._reader.addParam(i)
+        return self
+
+    def close(self) -> None:
+        if self.port is not None and self.port.is_open:
+            try:
+                self.port.closePort()
+            except Exception:   # noqa: BLE001 - closing a dead port
+                pass
+
+    def __enter__(self):
+        return self.open()
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _call(self, fn, *args):
+        """An SDK call with the port-busy flag cleared afterwards and pyserial's
+        exceptions (unplugged adapter) as :class:`PortError`."""
+        try:
+            return fn(*args)
+        except (OSError, ValueError, TypeError) as exc:   # SerialException is an OSError
+            raise PortError(self.port_name, f"servo bus port failed ({exc}); adapter unplugged?") from None
+        finally:
+            self.port.is_using = False
+
+    def _result(self, result: int) -> str:
+        return self.ph.getTxRxResult(result).replace("[TxRxResult] ", "")
+
+    def joint(self, dxl_id: int) -> str:
+        return self._names.get(dxl_id, "?")
+
+    # ------------------------------------------------------------ single-servo access
+    def ping(self, dxl_id: int) -> PingResult:
+        model, result, error = self._call(self.ph.ping, self.port, dxl_id)
+        if result != 0:
+            return PingResult(self.joint(dxl_id), dxl_id, False, message=self._result(result))
+        return PingResult(self.joint(dxl_id), dxl_id, True, model, 0)
+
+    def read(self, dxl_id: int, name: str, size: int) -> int:
+        """One register by name (signed where it is), raising :class:`ServoError`."""
+        fn = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx, 4: self.ph.read4ByteTxRx}[size]
+        value, result, error = self._call(fn, self.port, dxl_id, ADDR[name])
+        if result != 0:
+            raise ServoError(self.joint(dxl_id), dxl_id, f"reading {name} failed: {self._result(result)}")
+        from .control_table import REGISTERS
+        reg = next(r for r in REGISTERS if r.name == name)
+        return signed(value, size) if reg.signed else value
+
+    def write(self, dxl_id: int, name: str, size: int, value: int, *, check: bool = True) -> int:
+        """Write one register and wait for the status; returns its error byte."""
+        fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}[size]
+        result, error = self._call(fn, self.port, dxl_id, ADDR[name], int(value) & ((1 << (8 * size)) - 1))
+        if check and result != 0:
+            raise ServoError(self.joint(dxl_id), dxl_id, f"writing {name} = {value} failed: {self._result(result)}")
+        if check and error & 0x7F:
+            raise ServoError(self.joint(dxl_id), dxl_id, f"writing {name} = {value} refused: "
+                             f"{self.ph.getRxPacketError(error & 0x7F).replace('[RxPacketError] ', '')}")
+        return error
+
+    def reboot(self, dxl_id: int) -> None:
+        result, error = self._call(self.ph.reboot, self.port, dxl_id)
+        if result != 0:
+            raise ServoError(self.joint(dxl_id), dxl_id, f"REBOOT failed: {self._result(result)}")
+
+    def hardware_error(self, dxl_id: int) -> int:
+        return self.read(dxl_id, "hardware_error_status", 1)
+
+    # ------------------------------------------------------------ start-up
+    def check(self) -> StartupReport:
+        """Ping every configured ID and compare model numbers; read input voltages.
+        Raises :class:`ServoError` / :class:`ModelMismatchError` on the first problem."""
+        report = StartupReport()
+        t0 = time.perf_counter()
+        for j in self.config.joints:
+            p = self.ping(j.id)
+            report.pings.append(p)
+            if not p.ok:
+                raise ServoError(j.name, j.id, f"no reply to PING ({p.message}); check the ID in the "
+                                 f"configuration and the wiring (`climbcap hw check` lists the IDs that answer)")
+            if p.model_number != j.model.number:
+                found = model_by_number(p.model_number)
+                raise ModelMismatchError(j.name, j.id, f"is model {p.model_number}"
+                                         f"{f' ({found.name})' if found else ''}, the configuration says "
+                                         f"{j.model.name} ({j.model.number}); fix joints.{j.name}.model or the ID")
+        for j in self.config.joints:
+            report.voltages[j.id] = 0.1 * self.read(j.id, "present_input_voltage", 2)
+        report.seconds = time.perf_counter() - t0
+        return report
+
+    def startup(self) -> StartupReport:
+        """The start-up sequence (docs/hardware.md): ping and check every model; torque
+        off; refuse a servo with a hardware error; set Return Delay Time, Operating Mode
+        (position) and the position limits where they differ (EEPROM writes only when
+        needed); goal := present position; torque on; Bus Watchdog on."""
+        t0 = time.perf_counter()
+        report = self.check()
+        b = self.config.bus
+        for j in self.config.joints:
+            self.write(j.id, "torque_enable", 1, 0)
+            self.write(j.id, "bus_watchdog", 1, 0)          # clears a tripped watchdog (-1)
+            err = self.hardware_error(j.id)
+            if err:
+                raise ServoError(j.name, j.id, f"reports a hardware error ({describe_hardware_error(err)}); "
+                                 f"remove the cause, then reboot it (power-cycle or `climbcap hw check --reboot`)")
+            wanted = (("return_delay_time", 1, b.return_delay_us // 2),
+                      ("operating_mode", 1, OPERATING_MODE_POSITION),
+                      ("max_position_limit", 4, j.tick_max),
+                      ("min_position_limit", 4, j.tick_min))
+            for name, size, value in wanted:
+                old = self.read(j.id, name, size)
+                if old != value:
+                    self.write(j.id, name, size, value)
+                    report.changed.append((j.id, name, old, value))
+        state = self.read_state()
+        if not state.ok:
+            raise BusError(f"start-up read of present positions failed: {state.result}")
+        for k, j in enumerate(self.config.joints):
+            pos = int(state.position[k])
+            report.positions[j.id] = pos
+            if not j.tick_min <= pos <= j.tick_max:
+                raise ServoError(j.name, j.id, f"is at {pos} ticks, outside its limits {j.tick_min}..{j.tick_max}; "
+                                 f"move it inside by hand with the torque off, or check its zero")
+        self.write_goals(state.position)
+        for j in self.config.joints:
+            self.write(j.id, "torque_enable", 1, 1)
+        self.torque_enabled = True
+        if b.bus_watchdog_ms:
+            for j in self.config.joints:
+                self.write(j.id, "bus_watchdog", 1, max(1, round(b.bus_watchdog_ms / 20)))
+        report.seconds = time.perf_counter() - t0
+        return report
+
+    # ------------------------------------------------------------ per tick
+    def write_goals(self, ticks: np.ndarray) -> None:
+        """One SYNC_WRITE of Goal Position (ticks, joint order), clamped to every joint's
+        tick limits here, at the last step before the wire."""
+        w = self._writer
+        ticks = np.clip(np.asarray(ticks, np.int64), self._tick_min, self._tick_max)
+        for dxl_id, t in zip(self.ids, ticks.tolist()):
+            v = int(t) & 0xFFFFFFFF
+            w.changeParam(dxl_id, [v & 0xFF, (v >> 8) & 0xFF, (v >> 16) & 0xFF, v >> 24])
+        result = self._call(w.txPacket)
+        if result != 0:
+            raise BusError(f"SYNC_WRITE of goal positions failed: {self._result(result)}")
+
+    def read_state(self) -> BusState:
+        """One FAST_SYNC_READ (or SYNC_READ) of load/current, velocity, position."""
+        t0 = time.perf_counter()
+        self.reads += 1
+        if self.config.bus.fast_sync_read:
+            ok, result, alerts = self._fast_sync_read()
+        else:
+            ok, result, alerts = self._sync_read()
+        if not ok:
+            self.failed_reads += 1
+        return BusState(ok, self._position.copy(), self._velocity.copy(), self._effort.copy(),
+                        tuple(alerts), result, time.perf_counter() - t0)
+
+    def _store(self, rows: np.ndarray) -> None:
+        # rows: (n, 10) uint8 in joint order: load (2), velocity (4), position (4)
+        self._effort[:] = rows[:, 0:2].copy().view("<i2")[:, 0]
+        self._velocity[:] = rows[:, 2:6].copy().view("<i4")[:, 0]
+        self._position[:] = rows[:, 6:10].copy().view("<i4")[:, 0]
+
+    def _fast_sync_read(self):
+        sdk = _sdk()
+        g, n = self._reader, len(self.ids)
+        result = self._call(g.fastSyncReadTxPacket)
+        if result != 0:
+            return False, f"FAST_SYNC_READ send failed: {self._result(result)}", []
+        rx, result = self._call(self.ph.rxPacket, self.port, True)
+        if result != 0:
+            return False, f"FAST_SYNC_READ: {self._result(result)}", []
+        if rx[4] != sdk.BROADCAST_ID:
+            return False, "FAST_SYNC_READ: reply not from the broadcast ID", []
+        rx = self.ph.removeStuffing(rx)       # the SDK skips this for fast sync read
+        stride = READ_LENGTH + 4
+        body = bytes(rx[8:8 + stride * n])
+        if len(body) != stride * n:
+            return False, "FAST_SYNC_READ: reply too short", []
+        arr = np.frombuffer(body, np.uint8).reshape(n, stride)
+        if self._order is None:
+            self._order = np.array(self.ids, np.uint8)
+        if not np.array_equal(arr[:, 1], self._order):
+            return False, "FAST_SYNC_READ: servo IDs out of order in the reply", []
+        self._store(arr[:, 2:2 + READ_LENGTH])
+        alerts = [int(i) for i, e in zip(arr[:, 1], arr[:, 0]) if e & 0x80]
+        return True, "", alerts
+
+    def _sync_read(self):
+        g = self._reader
+        result = self._call(g.txPacket)
+        if result != 0:
+            return False, f"SYNC_READ send failed: {self._result(result)}", []
+        rows = np.zeros((len(self.ids), READ_LENGTH), np.uint8)
+        alerts = []
+        for k, dxl_id in enumerate(self.ids):
+            data, result, error = self._call(self.ph.readRx, self.port, dxl_id, READ_LENGTH)
+            if result != 0:
+                return False, f"SYNC_READ: ID {dxl_id} ({self.joint(dxl_id)}): {self._result(result)}", []
+            rows[k] = data
+            if error & 0x80:
+                alerts.append(dxl_id)
+        self._store(rows)
+        return True, "", alerts
+
+    # ------------------------------------------------------------ safety
+    def torque_off_all(self) -> tuple[bool, str]:
+        """Torque off every servo: one SYNC_WRITE (needs no reply, so it works while
+        replies are lost or corrupt), then a WRITE per servo to confirm. Returns
+        (confirmed for every servo, message). Never raises."""
+        if self.port is None:
+            return False, "port not open"
+        sdk = _sdk()
+        sent = False
+        try:
+            w = sdk.GroupSyncWrite(self.port, self.ph, ADDR["torque_enable"], 1)
+            for i in self.ids:
+                w.addParam(i, [0])
+            sent = self._call(w.txPacket) == 0
+        except Exception:   # noqa: BLE001 - a dead port: nothing more can be sent
+            sent = False
+        if not sent:
+            return False, "could not send torque off (port failed)"
+        self.torque_enabled = False
+        unconfirmed = []
+        for i in self.ids:
+            try:
+                result, error = self._call(self.ph.write1ByteTxRx, self.port, i, ADDR["torque_enable"], 0)
+            except Exception:   # noqa: BLE001
+                result = -1
+            if result != 0:
+                unconfirmed.append(i)
+        if unconfirmed:
+            return False, (f"torque off sent to all {len(self.ids)} servos; {len(unconfirmed)} did not confirm "
+                           f"(IDs {', '.join(map(str, unconfirmed[:8]))}{', ...' if len(unconfirmed) > 8 else ''})")
+        return True, f"torque off on all {len(self.ids)} servos (confirmed)"
+
+    def hold(self) -> None:
+        """Goal := last present position (one SYNC_WRITE)."""
+        self.write_goals(self._position)
+
+    @property
+    def last_position(self) -> np.ndarray:
+        return self._position.copy()
