@@ -32,6 +32,7 @@ thread-safe. Positions are raw ticks here; :mod:`hardware.plant` converts to rad
 from __future__ import annotations
 
 import select
+import termios
 import time
 from dataclasses import dataclass, field
 
@@ -199,7 +200,7 @@ class ServoBus:
         exceptions (unplugged adapter) as :class:`PortError`."""
         try:
             return fn(*args)
-        except (OSError, ValueError, TypeError) as exc:   # SerialException is an OSError
+        except (OSError, ValueError, TypeError, termios.error) as exc:   # SerialException is an OSError
             raise PortError(self.port_name, f"servo bus port failed ({exc}); adapter unplugged?") from None
         finally:
             self.port.is_using = False

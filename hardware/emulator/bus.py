@@ -56,7 +56,8 @@ class WireRecord:
 class VirtualBus:
     """Servos by ID (see module docs). ``on_goal_sync_write(bus)`` is called after every
     SYNC_WRITE that includes Goal Position (the HIL mode steps the simulation there);
-    ``before_read(bus)`` before every read is answered (to refresh present values)."""
+    ``before_read(bus, group)`` before every read is answered (to refresh present
+    values), ``group`` True for SYNC_READ / FAST_SYNC_READ (once per control tick)."""
 
     def __init__(self, servos: list[VirtualServo], *, baudrate: int | None = None, wire_log: int = 4096):
         self.servos: dict[int, VirtualServo] = {s.dxl_id: s for s in servos}
@@ -153,7 +154,7 @@ class VirtualBus:
                 return [self._status(one, ERR_DATA_LENGTH)], [one.dxl_id]
             address, length = struct.unpack("<HH", p)
             if self.before_read is not None:
-                self.before_read(self)
+                self.before_read(self, False)
             err, data = one.read(address, length)
             return [self._status(one, err, data)], [one.dxl_id]
         if inst == INST["WRITE"]:
@@ -189,7 +190,7 @@ class VirtualBus:
             address, length = struct.unpack("<HH", p[:4])
             ids = list(p[4:])
             if self.before_read is not None:
-                self.before_read(self)
+                self.before_read(self, True)
             present = [i for i in ids if i in self.servos and i not in silent]
             if inst == INST["SYNC_READ"]:
                 out = []

@@ -1,6 +1,6 @@
 """What moves the emulated servos and feeds the emulated board.
 
-A physics object has ``lockstep`` (bool), ``attach(emulator)``, ``before_read(bus)``
+A physics object has ``lockstep`` (bool), ``attach(emulator)``, ``before_read(bus, group)``
 (refresh Present registers), ``on_goal_sync_write(bus)`` and ``board_sample()`` ->
 ``(fsr (2,), electrodes (n,))``; a lock-step physics also returns from
 ``on_goal_sync_write`` the board frame values to publish for the new state (see
@@ -32,7 +32,7 @@ class KinematicPhysics:
         if self.electrodes is None:
             self.electrodes = [3] * emulator.board.n_electrodes
 
-    def before_read(self, bus) -> None:
+    def before_read(self, bus, group: bool = True) -> None:
         now = time.monotonic()
         dt = 0.0 if self._last is None else min(now - self._last, 0.1)
         self._last = now

@@ -59,12 +59,14 @@ class Emulator:
         self._n = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self.unplugged = False
         self.board_unplugged = False
         self.error: BaseException | None = None
         self._next_board = time.monotonic()
         self._board_queue: list[bytes] = []
+        self._board_out = bytearray()
+        self._bus_out = bytearray()
         self.board_dropped = 0
 
     @classmethod
@@ -164,14 +166,27 @@ class Emulator:
             self.error = exc
 
     def _send_board(self, data: bytes) -> None:
+        """Queue whole frames; a frame that does not fit while nobody reads is dropped
+        whole (a real board's UART drops too), never cut."""
         if self._board_m is None:
             return
-        try:
-            os.write(self._board_m, data)
-        except BlockingIOError:
-            self.board_dropped += 1          # nobody reads: a real board's UART drops too
-        except OSError:
-            pass
+        if len(self._board_out) + len(data) > 4096:
+            self.board_dropped += 1
+        else:
+            self._board_out += data
+        self._flush()
+
+    def _flush(self) -> None:
+        for name, buf in (("_board_m", self._board_out), ("_bus_m", self._bus_out)):
+            fd = getattr(self, name)
+            if buf and fd is not None:
+                try:
+                    n = os.write(fd, buf)
+                    del buf[:n]
+                except BlockingIOError:
+                    pass
+                except OSError:
+                    buf.clear()
 
     def _loop(self) -> None:
         while not self._stop.is_set():
@@ -203,15 +218,14 @@ class Emulator:
                 while self._pending and self._pending[0][0] <= time.monotonic():
                     _, _, reply = heapq.heappop(self._pending)
                     if self._bus_m is not None:
-                        try:
-                            os.write(self._bus_m, reply)
-                            self.bus.record_out(reply)
-                        except OSError:
-                            pass
+                        self._bus_out += reply
+                        self.bus.record_out(reply)
+                self._flush()
                 self.bus.tick_watchdogs(now)
                 queue, self._board_queue = self._board_queue, []
             for data in queue:
                 self._send_board(data)
+            self._flush()
             if not self.physics.lockstep and now >= self._next_board:
                 self._next_board = max(self._next_board + 1.0 / self.board.rate, now)
                 fsr, electrodes = self.physics.board_sample()

@@ -1,0 +1,116 @@
+"""The real robot as a :class:`controller.plant.Plant`: servo bus + sensor board in,
+clamped goal positions out.
+
+Angles: ``angle = direction * (ticks - zero) * 2 pi / 4096`` (rad), the inverse of
+:meth:`hardware.config.JointServo.ticks`. Sensor counts: the two FSR counts and, per
+foot, the electrode the configuration names (``[board] electrodes``), clipped to
+0..1023. Frame time is the loop's schedule time (tick index / rate, s), not the moment
+the bytes arrived, so the gait runs at its nominal rate however the ticks jitter; the
+phase is ``2 pi time / gait period``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controller.plant import CAPACITANCE_MAX, FSR_MAX, JointTargets, SensorFrame
+
+from .bus import BusState, ServoBus
+from .config import TICKS_PER_RAD, RobotConfig
+
+__all__ = ["HardwarePlant", "NO_BOARD_CAPACITANCE"]
+
+NO_BOARD_CAPACITANCE = 250
+"""Electrode count reported for every foot when the robot runs without a sensor board
+(a suspended foot: the feedback controller then sees no stance; use open-loop)."""
+
+
+class HardwarePlant:
+    """``read()`` -> :class:`SensorFrame`; ``write(targets)`` -> one SYNC_WRITE.
+
+    ``board`` may be None (no sensor board: FSR 0, electrodes
+    :data:`NO_BOARD_CAPACITANCE`). ``lockstep``: every read waits (up to
+    ``sensor_timeout``) for a board frame newer than the last one (the HIL mode, where
+    the board sends one frame per simulated state)."""
+
+    def __init__(self, config: RobotConfig, bus: ServoBus, board=None, *, lockstep: bool = False):
+        self.config = config
+        self.layout = config.layout
+        self.bus = bus
+        self.board = board
+        self.lockstep = lockstep
+        a = config.arrays()
+        self._dir = a["direction"].astype(float)
+        self._zero = a["zero"].astype(float)
+        self._lo, self._hi = a["tick_min"], a["tick_max"]
+        self._electrodes = np.array(config.board.electrodes, np.int64)
+        self._period = config.gait.period
+        self.time = 0.0
+        """Schedule time of the next frame, s (the loop sets it every tick)."""
+        self.last_state: BusState | None = None
+        self.last_ticks: np.ndarray | None = None
+        self.clamped = 0
+        """Commands clamped to a joint limit so far (joint-ticks)."""
+        self.bus_seconds = 0.0
+
+    # ------------------------------------------------------------ conversions
+    def angles(self, ticks: np.ndarray) -> np.ndarray:
+        return self._dir * (ticks - self._zero) / TICKS_PER_RAD
+
+    def ticks(self, angles: np.ndarray) -> np.ndarray:
+        """Goal ticks of ``angles`` (rad), clamped to the joint limits; a non-finite
+        angle keeps the previous goal (or the joint's zero clamped into its limits)."""
+        q = np.asarray(angles, dtype=float)
+        raw = self._zero + self._dir * q * TICKS_PER_RAD
+        bad = ~np.isfinite(raw)
+        if bad.any():
+            prev = self.last_ticks if self.last_ticks is not None else np.clip(self._zero, self._lo, self._hi)
+            raw = np.where(bad, prev, raw)
+        t = np.rint(raw).astype(np.int64)
+        out = np.clip(t, self._lo, self._hi)
+        self.clamped += int(np.count_nonzero(out != t))
+        return out
+
+    # ------------------------------------------------------------ Plant
+    def counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """(fsr (2,), capacitance (2N,)) from the latest board frame."""
+        n_feet = 2 * self.layout.n_segments
+        b = self.board
+        if b is None or b.latest is None:
+            return np.zeros(2, np.int64), np.full(n_feet, NO_BOARD_CAPACITANCE, np.int64)
+        f = b.latest
+        fsr = np.clip(np.array(f.fsr, np.int64), 0, FSR_MAX)
+        el = np.array(f.electrodes, np.int64)
+        cap = np.full(n_feet, CAPACITANCE_MAX, np.int64)
+        ok = self._electrodes < len(el)
+        cap[ok] = np.clip(el[self._electrodes[ok]], 0, CAPACITANCE_MAX)
+        return fsr, cap
+
+    def read(self) -> SensorFrame:
+        if self.lockstep and self.board is not None:
+            self.board.poll()            # drain: the frame of this tick comes after the bus read
+        state = self.bus.read_state()
+        self.last_state = state
+        self.bus_seconds += state.seconds
+        if self.board is not None:
+            if self.lockstep:
+                self.board.wait_new(self.config.loop.sensor_timeout_ms / 1000.0)
+            else:
+                self.board.poll()
+        fsr, cap = self.counts()
+        t = self.time
+        return SensorFrame(t, 2.0 * math.pi * t / self._period, self.angles(state.position), fsr, cap)
+
+    def write(self, targets: JointTargets) -> np.ndarray:
+        ticks = self.ticks(targets.positions)
+        self.last_ticks = ticks
+        self.bus.write_goals(ticks)
+        return ticks
+
+    def hold(self) -> None:
+        """Re-send the last goals (position held, the servos' bus watchdog fed)."""
+        if self.last_ticks is None:
+            self.last_ticks = np.clip(self.bus.last_position, self._lo, self._hi)
+        self.bus.write_goals(self.last_ticks)
