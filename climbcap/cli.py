@@ -200,6 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_reproduce_parser(sub)
     from sim.sweep.cli import add_sweep_parsers         # stdlib-only; Dask, pandas load when they run
     add_sweep_parsers(sub)
+    from hardware.cli import add_hw_parser
+    add_hw_parser(sub)
     return parser
 
 

@@ -23,6 +23,11 @@ applied here and nowhere else:
   sync read reply (``rxPacket(port, True)`` skips ``removeStuffing``), so data holding
   ``FF FF FD`` (e.g. load -1 then velocity -3) shifts every later servo; the reply is
   unstuffed here with the SDK's own ``removeStuffing`` before it is split;
+* **instruction stuffing lost**: ``Protocol2PacketHandler.addStuffing`` builds the
+  stuffed packet in a new list when stuffing is needed, but ``txPacket`` ignores its
+  return value, so an instruction whose parameters hold ``FF FF FD`` goes out unstuffed
+  (its length and CRC computed without the stuffing byte); :func:`packet_handler`
+  returns a subclass whose ``addStuffing`` works in place;
 * **unsigned values**: the SDK returns registers unsigned; signed ones are converted.
 
 All bus I/O happens on the calling thread (the real-time loop's); the class is not
@@ -42,7 +47,7 @@ from .config import RobotConfig
 from .control_table import (ADDR, OPERATING_MODE_POSITION, describe_hardware_error, model_by_number, signed)
 from .errors import BusError, ModelMismatchError, PortError, ServoError
 
-__all__ = ["ServoBus", "BusState", "PingResult", "StartupReport", "QuietPortHandler", "POLL_S",
+__all__ = ["ServoBus", "BusState", "PingResult", "StartupReport", "QuietPortHandler", "packet_handler", "POLL_S",
            "READ_ADDRESS", "READ_LENGTH", "wire_time"]
 
 POLL_S = 0.0005
@@ -86,6 +91,19 @@ def _port_handler_class():
             return n
 
     return QuietPortHandler
+
+
+def packet_handler():
+    """A Protocol 2.0 packet handler (dynamixel-sdk's, with ``addStuffing`` in place)."""
+    sdk = _sdk()
+
+    class PacketHandler2(sdk.Protocol2PacketHandler):
+        def addStuffing(self, packet):
+            stuffed = super().addStuffing(list(packet))
+            packet[:] = stuffed        # txPacket ignores the return value
+            return packet
+
+    return PacketHandler2()
 
 
 def QuietPortHandler(port: str):
@@ -174,7 +192,7 @@ class ServoBus:
                             f"permissions (sudo usermod -aG dialout $USER)") from None
         if not ok:
             raise PortError(self.port_name, f"cannot set {self.config.bus.baudrate} baud")
-        self.ph = sdk.PacketHandler(2.0)
+        self.ph = packet_handler()
         self._writer = sdk.GroupSyncWrite(self.port, self.ph, ADDR["goal_position"], 4)
         self._reader = sdk.GroupSyncRead(self.port, self.ph, READ_ADDRESS, READ_LENGTH)
         for i in self.ids:
@@ -254,11 +272,13 @@ class ServoBus:
         report = StartupReport()
         t0 = time.perf_counter()
         for j in self.config.joints:
-            p = self.ping(j.id)
-            report.pings.append(p)
+            report.pings.append(self.ping(j.id))
+        answered = sum(p.ok for p in report.pings)
+        of = f"{answered} of {len(report.pings)} configured IDs answered"
+        for j, p in zip(self.config.joints, report.pings):
             if not p.ok:
-                raise ServoError(j.name, j.id, f"no reply to PING ({p.message}); check the ID in the "
-                                 f"configuration and the wiring (`climbcap hw check` lists the IDs that answer)")
+                raise ServoError(j.name, j.id, f"no reply to PING ({p.message}); {of}; check this ID in the "
+                                 f"configuration, the wiring and the baud rate ({self.config.bus.baudrate})")
             if p.model_number != j.model.number:
                 found = model_by_number(p.model_number)
                 raise ModelMismatchError(j.name, j.id, f"is model {p.model_number}"

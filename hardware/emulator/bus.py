@@ -118,10 +118,18 @@ class VirtualBus:
         return self._schedule(now, len(pkt.raw), replies, ids)
 
     def _schedule(self, now, in_len, replies, ids) -> list[tuple[float, bytes]]:
+        """Send times: after the instruction's wire time, each reply after its servo's
+        Return Delay Time (one packet for several servos waits for all their delays),
+        the injected delay, and its own wire time; the bus is then busy until the last."""
         start = max(now, self._wire_free) + self._wire_time(in_len)
         out = []
-        at = start + self._delay(ids) + self.faults.reply_delay
-        for r in replies:
+        at = start + self.faults.reply_delay
+        if len(replies) == 1 and len(ids) > 1:
+            delays = [self._delay(ids)]
+        else:
+            delays = [self._delay([i]) for i in ids] + [0.0] * (len(replies) - len(ids))
+        for r, delay in zip(replies, delays):
+            at += delay
             r = self._faulted(r)
             if r is None:
                 continue

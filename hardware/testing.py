@@ -1,0 +1,95 @@
+"""Helpers for testing code against the emulator: a robot configuration, a started
+emulator with a host stack on it, and a control loop in a background thread that a test
+can disturb (inject a fault) while it runs.
+
+Used by ``tests/test_hw_*.py`` and ``benchmarks/bench_hardware.py``; nothing here is
+a mock: the host side is the real driver on the real pseudo-terminals.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = ["EXAMPLE_CONFIG", "example_config", "HostStack", "LoopThread", "wait_for"]
+
+EXAMPLE_CONFIG = Path(__file__).with_name("robot_example.toml")
+
+
+def example_config(**loop_overrides):
+    """The example robot (the paper's, 35 servos), ``[loop]`` fields overridden."""
+    import dataclasses
+
+    from .config import load_config
+    config = load_config(EXAMPLE_CONFIG)
+    if loop_overrides:
+        config = config.replace(loop=dataclasses.replace(config.loop, **loop_overrides))
+    return config
+
+
+def wait_for(predicate, timeout: float = 5.0, poll: float = 0.001) -> float | None:
+    """Poll ``predicate()`` until true; the ``time.monotonic()`` it became true, or None."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return time.monotonic()
+        time.sleep(poll)
+    return None
+
+
+@dataclass
+class HostStack:
+    """An emulator and the host stack on it: ``bus`` (started), ``board``, ``plant``."""
+
+    config: object
+    emulator: object
+    bus: object
+    board: object
+    plant: object
+
+    @classmethod
+    def start(cls, config=None, *, emulator=None, board: bool = True, lockstep: bool = False, startup: bool = True):
+        from .board import SensorBoard
+        from .bus import ServoBus
+        from .emulator import Emulator
+        from .plant import HardwarePlant
+        config = config or example_config()
+        emu = emulator or Emulator.for_config(config)
+        emu.start()
+        b = SensorBoard(emu.board_path, config.board.baudrate).open() if board else None
+        bus = ServoBus(config, emu.bus_path).open()
+        if startup:
+            bus.startup()
+        return cls(config, emu, bus, b, HardwarePlant(config, bus, b, lockstep=lockstep))
+
+    def close(self) -> None:
+        self.bus.close()
+        if self.board is not None:
+            self.board.close()
+        self.emulator.stop()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class LoopThread(threading.Thread):
+    """:func:`hardware.loop.run_loop` in a thread (no signal handlers); ``result`` once
+    joined."""
+
+    def __init__(self, plant, controller, loop_config=None, **kwargs):
+        super().__init__(name="control-loop", daemon=True)
+        from .loop import LoopConfig
+        import dataclasses
+        lc = loop_config or LoopConfig(cycles=1000.0)
+        self.loop_config = dataclasses.replace(lc, handle_signals=False)
+        self.plant, self.controller, self.kwargs = plant, controller, kwargs
+        self.result = None
+
+    def run(self) -> None:
+        from .loop import run_loop
+        self.result = run_loop(self.plant, self.controller, self.loop_config, **self.kwargs)
