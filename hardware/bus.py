@@ -293,7 +293,8 @@ class ServoBus:
         """The start-up sequence (docs/hardware.md): ping and check every model; torque
         off; refuse a servo with a hardware error; set Return Delay Time, Operating Mode
         (position) and the position limits where they differ (EEPROM writes only when
-        needed); goal := present position; torque on; Bus Watchdog on."""
+        needed); goal := present position; torque on. The Bus Watchdog is armed by
+        :meth:`arm_watchdog` when the loop starts."""
         t0 = time.perf_counter()
         report = self.check()
         b = self.config.bus
@@ -326,11 +327,17 @@ class ServoBus:
         for j in self.config.joints:
             self.write(j.id, "torque_enable", 1, 1)
         self.torque_enabled = True
-        if b.bus_watchdog_ms:
-            for j in self.config.joints:
-                self.write(j.id, "bus_watchdog", 1, max(1, round(b.bus_watchdog_ms / 20)))
         report.seconds = time.perf_counter() - t0
         return report
+
+    def arm_watchdog(self) -> None:
+        """Switch every servo's Bus Watchdog on (``[bus] bus_watchdog_ms``; 0 leaves it
+        off). The loop calls this just before its first tick: from then on a silence of
+        that long stops the servos where they are."""
+        ms = self.config.bus.bus_watchdog_ms
+        if ms:
+            for j in self.config.joints:
+                self.write(j.id, "bus_watchdog", 1, max(1, round(ms / 20)))
 
     # ------------------------------------------------------------ per tick
     def write_goals(self, ticks: np.ndarray) -> None:

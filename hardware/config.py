@@ -75,9 +75,9 @@ class BusSettings:
     (ms, 0 = off, multiples of 20), FAST_SYNC_READ (else SYNC_READ)."""
 
     baudrate: int = 1_000_000
-    latency_timer_ms: float = 4.0
+    latency_timer_ms: float = 2.0
     return_delay_us: int = 0
-    bus_watchdog_ms: int = 100
+    bus_watchdog_ms: int = 80
     fast_sync_read: bool = True
 
 
@@ -98,15 +98,15 @@ class BoardSettings:
 class LoopSettings:
     """``[loop]``: control rate (Hz) and the safety times (ms): no fresh sensor frame /
     no bus reply for ``*_timeout_ms`` -> hold position; still nothing ``hold_ms`` later
-    -> torque off. Present Load above ``overload_percent`` % for ``overload_ms`` ->
-    torque off."""
+    -> torque off. Present Load at or above ``overload_percent`` % for ``overload_ms``
+    -> torque off (servos whose address 126 is Present Load)."""
 
     rate_hz: float = 100.0
-    sensor_timeout_ms: float = 30.0
-    bus_timeout_ms: float = 30.0
-    hold_ms: float = 40.0
-    overload_percent: float = 95.0
-    overload_ms: float = 200.0
+    sensor_timeout_ms: float = 25.0
+    bus_timeout_ms: float = 25.0
+    hold_ms: float = 35.0
+    overload_percent: float = 100.0
+    overload_ms: float = 1000.0
 
 
 @dataclass(frozen=True)
@@ -221,9 +221,9 @@ def parse_config(data: dict[str, Any], path: str | Path | None = None) -> RobotC
     fast = b.get("fast_sync_read", True)
     if not isinstance(fast, bool):
         raise ConfigError(path, f"must be true or false, got {fast!r}", "bus.fast_sync_read")
-    bus = BusSettings(baud, float(_number(path, b, "bus", "latency_timer_ms", 4.0, lo=0, hi=100)),
+    bus = BusSettings(baud, float(_number(path, b, "bus", "latency_timer_ms", 2.0, lo=0, hi=100)),
                       int(_number(path, b, "bus", "return_delay_us", 0, lo=0, hi=508, integer=True)),
-                      int(_number(path, b, "bus", "bus_watchdog_ms", 100, lo=0, hi=2540, integer=True)), fast)
+                      int(_number(path, b, "bus", "bus_watchdog_ms", 80, lo=0, hi=2540, integer=True)), fast)
 
     bd = _section(path, data, "board")
     _unknown(path, bd, "board", ("baudrate", "electrodes"))
@@ -318,9 +318,9 @@ def example_config_text(design_name: str = "paper", *, baudrate: int = 1_000_000
         "",
         "[bus]",
         f"baudrate = {baudrate}",
-        "latency_timer_ms = 4          # dynamixel-sdk LATENCY_TIMER; set the FTDI latency timer to 1 ms",
+        "latency_timer_ms = 2          # dynamixel-sdk LATENCY_TIMER (ms); set the USB adapter's latency timer to 1 ms",
         "return_delay_us = 0           # written to every servo (factory: 500 us)",
-        "bus_watchdog_ms = 100         # servo-side stop when the host goes silent (0 = off)",
+        "bus_watchdog_ms = 80          # servo-side stop when the host goes silent (0 = off; unit 20 ms)",
         "fast_sync_read = true",
         "",
         "[board]",
@@ -330,11 +330,11 @@ def example_config_text(design_name: str = "paper", *, baudrate: int = 1_000_000
         "",
         "[loop]",
         "rate_hz = 100",
-        "sensor_timeout_ms = 30        # no fresh board frame -> hold position",
-        "bus_timeout_ms = 30           # no servo reply -> hold position",
-        "hold_ms = 40                  # still nothing -> torque off",
-        "overload_percent = 95",
-        "overload_ms = 200",
+        "sensor_timeout_ms = 25        # no fresh board frame -> hold position",
+        "bus_timeout_ms = 25           # no good servo reply -> hold position",
+        "hold_ms = 35                  # still nothing -> torque off",
+        "overload_percent = 100        # Present Load at or above this ...",
+        "overload_ms = 1000            # ... for this long -> torque off (a servo's own overload shutdown arrives as a hardware error)",
         "",
         "[joints]",
     ]

@@ -5,6 +5,9 @@ and spins the last :data:`SPIN_S`. A tick that starts a whole period or more lat
 *missed*: its slot is skipped (never run twice to catch up) and counted. The frame time
 the controller sees is the schedule time ``k / rate`` (see :mod:`hardware.plant`).
 
+Before the first tick the controller is warmed up (one update on the current state,
+then ``reset()``; nothing is sent) and the servos' Bus Watchdog is armed.
+
 Each tick: ``plant.read()`` (one bus read, the board), :class:`SafetyMonitor` verdict;
 ``run`` -> ``controller.update(frame)`` and ``plant.write`` (one SYNC_WRITE); ``hold`` ->
 the last goals again; ``off`` -> leave the loop. Leaving the loop for any reason (the last
@@ -165,9 +168,12 @@ def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: Sa
     starts, late, bus_t, comp_t = [], [], [], []
     missed = 0
     board = plant.board
-    controller.reset()
     with _Signals(config.handle_signals) as sig:
         try:
+            _warm_up(plant, controller)
+            arm = getattr(plant.bus, "arm_watchdog", None)
+            if arm is not None:
+                arm()
             t0 = time.perf_counter()
             safety.start(time.monotonic())
             k = 0
@@ -243,6 +249,15 @@ def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: Sa
     result.timing = TimingStats(config.rate_hz, np.array(starts), np.array(late), np.array(bus_t),
                                 np.array(comp_t), missed)
     return result
+
+
+def _warm_up(plant, controller) -> None:
+    """One update on the current state, then ``reset()``: the first real tick then does
+    not pay for JIT compilation and first-call costs (tens of ms), and the controller
+    starts from its initial state. Nothing is written to the servos."""
+    frame = plant.read()
+    controller.update(frame)
+    controller.reset()
 
 
 def _hw_error(bus, dxl_id: int):

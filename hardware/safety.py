@@ -7,12 +7,13 @@ States (see docs/hardware.md, "Safe states"):
 ``hold``
     no fresh sensor frame for ``sensor_timeout_ms``, or no good bus reply for
     ``bus_timeout_ms``: the controller is not run, the last goals are re-sent every
-    tick (the robot holds its pose, the servos' Bus Watchdog stays fed). Fresh data
-    within ``hold_ms`` goes back to ``run``.
+    tick (the robot holds its pose, the servos' Bus Watchdog stays fed). Three good
+    ticks in a row within ``hold_ms`` go back to ``run`` (one good reply amid failures
+    may be a stale one arriving late, so it does not count).
 ``off``
     torque off on every servo: still no data ``hold_ms`` after entering ``hold``; a
     servo status with the hardware-error alert bit (the servo is named, with the bits of
-    its Hardware Error Status); Present Load above ``overload_percent`` for
+    its Hardware Error Status); Present Load at or above ``overload_percent`` for
     ``overload_ms`` (servo named); SIGINT / SIGTERM; any exception (controller, driver);
     the end of the trial. Final.
 
@@ -46,7 +47,7 @@ class Verdict:
 class SafetyMonitor:
     """Checks one tick's bus state and sensor age against the ``[loop]`` settings."""
 
-    def __init__(self, config: RobotConfig, settings: LoopSettings | None = None):
+    def __init__(self, config: RobotConfig, settings: LoopSettings | None = None, recover_ticks: int = 3):
         self.config = config
         s = settings or config.loop
         self.sensor_timeout = s.sensor_timeout_ms / 1000.0
@@ -61,6 +62,9 @@ class SafetyMonitor:
         self._over_since: np.ndarray = np.full(len(config.joints), np.nan)
         self.holds = 0
         self.state = RUN
+        self.recover_ticks = recover_ticks
+        self._streak = 0
+        self.hold_detail = ""
 
     def start(self, now: float) -> None:
         self.last_bus_ok = now
@@ -77,7 +81,7 @@ class SafetyMonitor:
             bits, text = hardware_error(dxl_id) if hardware_error is not None else (None, "unknown")
             return self._off("hardware-error", f"servo ID {dxl_id} ({j.name}) reports a hardware error: {text}")
         if bus_ok:
-            over = self._load_model & (np.abs(effort) > self.overload_limit)
+            over = self._load_model & (np.abs(effort) >= self.overload_limit)
             self._over_since[~over] = np.nan
             start = over & np.isnan(self._over_since)
             self._over_since[start] = now
@@ -97,10 +101,17 @@ class SafetyMonitor:
             detail = ("no sensor board frame yet" if sensor_age == float("inf") else
                       f"no sensor board frame for {1000 * sensor_age:.0f} ms")
         if not problem:
-            if self.hold_since is not None:
+            self._streak += 1
+            if self.hold_since is None or self._streak >= self.recover_ticks:
                 self.hold_since = None
-            self.state = RUN
-            return Verdict(RUN)
+                self.state = RUN
+                return Verdict(RUN)
+            # back from a hold only after recover_ticks good ticks in a row: a stale reply
+            # that lands in a later read window must not end the hold
+            problem, detail = self.hold_reason, f"{self.hold_detail} (then only {self._streak} good tick(s))"
+        else:
+            self._streak = 0
+            self.hold_detail = detail
         if self.hold_since is None:
             self.hold_since = now
             self.hold_reason = problem

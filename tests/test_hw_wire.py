@@ -167,16 +167,15 @@ def test_startup_sequence(config):
                      ("READ", 1, a["max_position_limit"]), ("WRITE", 1, a["max_position_limit"]),
                      ("READ", 1, a["min_position_limit"]), ("WRITE", 1, a["min_position_limit"]),
                      ("WRITE", 2, a["torque_enable"])]
-    tail = seq[-(2 * n + 2):]
+    tail = seq[-(n + 2):]
     assert tail[0] == ("FAST_SYNC_READ", BROADCAST_ID, READ_ADDRESS)
     assert tail[1] == ("SYNC_WRITE", BROADCAST_ID, a["goal_position"])
-    assert tail[2:n + 2] == [("WRITE", i, a["torque_enable"]) for i in ids]
-    assert tail[n + 2:] == [("WRITE", i, a["bus_watchdog"]) for i in ids]
+    assert tail[2:] == [("WRITE", i, a["torque_enable"]) for i in ids]
     for j in config.joints:
         s = emu.servos[j.id]
         assert s.torque and s.get("return_delay_time") == 0 and s.get("operating_mode") == 3
         assert (s.get("min_position_limit"), s.get("max_position_limit")) == (j.tick_min, j.tick_max)
-        assert s.get("bus_watchdog") == config.bus.bus_watchdog_ms // 20
+        assert s.get("bus_watchdog") == 0             # armed when the loop starts
         assert s.get("goal_position") == s.get("present_position") == report.positions[j.id]
     assert len(report.changed) == 3 * n
 

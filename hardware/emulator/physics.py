@@ -26,6 +26,8 @@ class KinematicPhysics:
         self.fsr = list(fsr)
         self.electrodes = electrodes
         self.load_gain = load_gain
+        self.forced_load: dict[int, int] = {}
+        """Present Load to report for these IDs whatever the motion (fault injection)."""
         self._last = None
 
     def attach(self, emulator) -> None:
@@ -48,7 +50,8 @@ class KinematicPhysics:
             new = int(round(pos + move))
             s.set("present_position", new)
             s.set("present_velocity", int(round(move / dt / 15.63)) if dt > 0 else 0)   # unit 0.229 rpm = 15.63 ticks/s
-            s.set("present_load", max(-1000, min(1000, int(self.load_gain * (goal - new)))))
+            load = self.forced_load.get(s.dxl_id, int(self.load_gain * (goal - new)))
+            s.set("present_load", max(-1000, min(1000, load)))
 
     def on_goal_sync_write(self, bus):
         return None

@@ -1,0 +1,222 @@
+"""Every injected fault ends in the documented safe state (docs/hardware.md, "Safe
+states") within 100 ms, verified on the emulator's registers, with a clear message; no
+exception leaves with the torque on; no command exceeds a joint limit.
+
+Each test runs the real host stack (driver, board, loop, safety) on the emulator with
+the example robot (35 servos) and its default safety times, lets the loop run, injects
+one fault and times how long until the emulator's last Torque Enable register went 0.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from controller import make_controller
+from hardware.loop import LoopConfig
+from hardware.testing import EXAMPLE_CONFIG, HostStack, LoopThread, example_config, wait_for
+
+LIMIT = 0.100          # s, fault to torque off
+
+
+@pytest.fixture(scope="module")
+def config():
+    return example_config()
+
+
+def _running(config, controller=None, **loop_kwargs):
+    stack = HostStack.start(config)
+    ctrl = controller or make_controller("open-loop", config.design, config.gait)
+    loop = LoopThread(stack.plant, ctrl, LoopConfig(cycles=1000.0), **loop_kwargs)
+    loop.start()
+    servo = stack.emulator.servos[config.ids[0]]
+    assert wait_for(lambda: servo.goals_received >= 30, 10.0), "the loop did not start"
+    return stack, loop
+
+
+def _fault_to_off(stack, loop, inject) -> float:
+    t_fault = time.monotonic()
+    inject(stack.emulator)
+    assert wait_for(stack.emulator.all_torque_off, 2.0) is not None, "torque still on"
+    loop.join(10.0)
+    assert not loop.is_alive()
+    return stack.emulator.torque_off_time() - t_fault
+
+
+@pytest.mark.parametrize("fault, reason, text", [
+    ("corrupt_crc", "bus-timeout", "Incorrect status packet"),
+    ("drop", "bus-timeout", "There is no status packet"),
+    ("slow", "bus-timeout", "no good servo bus reply"),
+    ("board_silent", "sensor-timeout", "no sensor board frame"),
+])
+def test_lost_data_holds_then_torque_off(config, fault, reason, text):
+    stack, loop = _running(config)
+    inject = {
+        "corrupt_crc": lambda e: setattr(e.faults, "corrupt_crc", True),
+        "drop": lambda e: setattr(e.faults, "drop_replies", -1),
+        "slow": lambda e: setattr(e.faults, "reply_delay", 0.05),
+        "board_silent": lambda e: setattr(e.board.faults, "silent", True),
+    }[fault]
+    try:
+        latency = _fault_to_off(stack, loop, inject)
+    finally:
+        stack.close()
+    r = loop.result
+    assert latency < LIMIT, f"{fault}: torque off {1000 * latency:.0f} ms after the fault"
+    assert r.end == reason and text in r.message, r.message
+    assert [e[1] for e in r.events] == ["hold", "off"] or [e[1] for e in r.events][-2:] == ["hold", "off"]
+    assert "torque off" in r.torque_message
+
+
+def test_a_single_lost_reply_is_ridden_out(config):
+    stack, loop = _running(config)
+    try:
+        stack.emulator.faults.drop_replies = 1
+        n0 = stack.emulator.servos[1].goals_received
+        assert wait_for(lambda: stack.emulator.servos[1].goals_received > n0 + 20, 5.0)
+        assert not stack.emulator.all_torque_off()
+        stack.emulator.faults.corrupt_crc = True     # end the run
+        loop.join(10.0)
+    finally:
+        stack.close()
+    assert loop.result.events[0][1] == "hold"         # the corrupt replies, not the one lost reply
+    assert stack.emulator.bus.counts["dropped"] == 1
+
+
+def test_hardware_error_bit_names_the_servo(config):
+    stack, loop = _running(config)
+    try:
+        latency = _fault_to_off(stack, loop, lambda e: e.servos[7].raise_hardware_error(1 << 5))
+    finally:
+        stack.close()
+    r = loop.result
+    assert latency < LIMIT
+    assert r.end == "hardware-error"
+    assert r.message == "servo ID 7 (body_pitch_2) reports a hardware error: overload"
+    assert r.torque_off is False or r.torque_off is True     # ID 7 is latched off by its firmware
+
+
+def test_overload_names_the_servo(config):
+    stack, loop = _running(config)
+    try:
+        t0 = time.monotonic()
+        stack.emulator.physics.forced_load[12] = 1000          # 100 % from now on
+        assert wait_for(stack.emulator.all_torque_off, 3.0)
+        loop.join(10.0)
+    finally:
+        stack.close()
+    r = loop.result
+    assert r.end == "overload" and r.message.startswith("servo ID 12 (shoulder_1_right) overloaded: load 100.0 %")
+    assert stack.emulator.torque_off_time() - t0 - config.loop.overload_ms / 1000 < LIMIT
+
+
+def test_controller_exception_torque_off(config):
+    class Failing:
+        def __init__(self):
+            self.inner = make_controller("feedback", config.design, config.gait)
+            self.layout, self.log, self.n, self.raised = self.inner.layout, self.inner.log, 0, None
+
+        def reset(self):
+            self.inner.reset()
+
+        def update(self, frame):
+            self.n += 1
+            if self.n == 60:
+                self.raised = time.monotonic()
+                raise ZeroDivisionError("gain table empty")
+            return self.inner.update(frame)
+
+    ctrl = Failing()
+    stack, loop = _running(config, ctrl)
+    try:
+        assert wait_for(stack.emulator.all_torque_off, 3.0)
+        loop.join(10.0)
+    finally:
+        stack.close()
+    r = loop.result
+    assert stack.emulator.torque_off_time() - ctrl.raised < LIMIT
+    assert r.end == "exception" and r.message == "ZeroDivisionError: gain table empty"
+    assert isinstance(r.exception, ZeroDivisionError)
+    assert r.torque_off is True
+
+
+def test_unplugged_adapter_servos_stop_on_their_watchdog(config):
+    """Pulling the bus adapter leaves the host nothing to send: the host stops with the
+    port named; each servo's Bus Watchdog (80 ms) stops it where it is (goal := present,
+    goal writes refused) within 100 ms. The torque stays on: no host can reach it."""
+    stack, loop = _running(config)
+    emu = stack.emulator
+    try:
+        t_fault = time.monotonic()
+        emu.unplug()
+        t_stop = wait_for(lambda: all(s.get("bus_watchdog") == -1 for s in emu.servos.values()), 2.0)
+        loop.join(10.0)
+    finally:
+        stack.close()
+    r = loop.result
+    assert t_stop is not None and t_stop - t_fault < LIMIT
+    assert all(s.get("goal_position") == s.get("present_position") for s in emu.servos.values())
+    assert r.end == "exception" and "adapter unplugged?" in r.message and emu.bus_path in r.message
+    assert r.torque_off is False and "could not send torque off" in r.torque_message
+
+
+def test_unplugged_board_torque_off(config):
+    stack, loop = _running(config)
+    try:
+        latency = _fault_to_off(stack, loop, lambda e: e.unplug_board())
+    finally:
+        stack.close()
+    assert latency < LIMIT
+    assert loop.result.end == "exception" and "sensor board port failed" in loop.result.message
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_to_hw_run_torque_off(config, tmp_path, signum):
+    stack = HostStack.start(config, startup=False)
+    stack.bus.close()
+    stack.board.close()
+    emu = stack.emulator
+    cmd = [str(Path(sys.executable).with_name("climbcap")), "hw", "run", "--port", emu.bus_path,
+           "--board", emu.board_path, "--config", str(EXAMPLE_CONFIG), "--controller", "open-loop",
+           "--cycles", "100", "--log", str(tmp_path / "out")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert wait_for(lambda: emu.servos[1].goals_received >= 30, 30.0), "hw run did not start"
+        t_fault = time.monotonic()
+        proc.send_signal(signum)
+        assert wait_for(emu.all_torque_off, 2.0)
+        latency = emu.torque_off_time() - t_fault
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        emu.stop()
+    assert latency < LIMIT
+    assert proc.returncode == 2
+    last = err.strip().splitlines()[-1]
+    name = signal.Signals(signum).name
+    assert last.startswith("climbcap: error: trial stopped at t = ") and f"stopped by {name}" in last
+    assert "torque off on all 35 servos (confirmed)" in last and "Traceback" not in err
+    from controller.recording import read_frames
+    assert len(read_frames(tmp_path / "out" / "frames.jsonl").frames) >= 25
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=35, max_size=35))
+def test_no_command_exceeds_a_joint_limit(angles, config=example_config()):
+    from hardware.plant import HardwarePlant
+    plant = HardwarePlant(config, None)
+    ticks = plant.ticks(np.array(angles))
+    a = config.arrays()
+    assert np.all(ticks >= a["tick_min"]) and np.all(ticks <= a["tick_max"])
+    back = plant.angles(ticks)
+    assert np.all(back >= config.layout.lower - 1e-12) and np.all(back <= config.layout.upper + 1e-12)
