@@ -210,10 +210,14 @@ def test_signal_to_hw_run_torque_off(config, tmp_path, signum):
     assert len(read_frames(tmp_path / "out" / "frames.jsonl").frames) >= 25
 
 
+_CONFIG = example_config()
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=35, max_size=35))
-def test_no_command_exceeds_a_joint_limit(angles, config=example_config()):
+def test_no_command_exceeds_a_joint_limit(angles):
     from hardware.plant import HardwarePlant
+    config = _CONFIG
     plant = HardwarePlant(config, None)
     ticks = plant.ticks(np.array(angles))
     a = config.arrays()

@@ -60,6 +60,8 @@ def test_sync_write_and_fast_sync_read_bytes(stack, config):
     bus, emu = stack.bus, stack.emulator
     ids = list(config.ids)
     goals = np.array([j.tick_min + 3 * k for k, j in enumerate(config.joints)])
+    for sv in emu.servos.values():
+        sv.set("return_delay_time", 0)           # as start-up sets it
     emu.bus.wire.clear()
     bus.write_goals(goals)
     state = bus.read_state()
@@ -77,9 +79,18 @@ def test_sync_write_and_fast_sync_read_bytes(stack, config):
     assert struct.unpack_from("<H", reply, 5)[0] == 1 + len(ids) * (READ_LENGTH + 4)
 
 
+def test_factory_return_delay_makes_the_group_read_time_out(stack):
+    """Why start-up sets Return Delay Time to 0: 35 servos x 500 us (factory) is longer
+    than the SDK's reply timeout (wire time + 2 x LATENCY_TIMER + 2 ms)."""
+    state = stack.bus.read_state()
+    assert not state.ok and "no status packet" in state.result
+
+
 def test_sync_read_bytes_one_status_per_servo(config):
     cfg = config.replace(bus=dataclasses.replace(config.bus, fast_sync_read=False))
     with HostStack.start(cfg, board=False, startup=False) as s:
+        for sv in s.emulator.servos.values():
+            sv.set("return_delay_time", 0)
         s.emulator.bus.wire.clear()
         assert s.bus.read_state().ok
         sent = [r.data for r in _sent(s.emulator)]
@@ -119,6 +130,7 @@ def test_the_sdk_alone_misreads_a_stuffed_fast_sync_read(config):
         emu = s.emulator
         emu.bus.before_read = lambda bus, group=True: None
         for k, sv in enumerate(emu.servos.values()):
+            sv.set("return_delay_time", 0)
             sv.set("present_load", -1)
             sv.set("present_velocity", -3)
             sv.set("present_position", 1900 + k)
