@@ -159,6 +159,9 @@ def _cmd_run(args) -> int:
         from sim.obstacles import obstacle_kind    # stdlib + the obstacle table; no MuJoCo model built
         obstacle_kind(args.obstacle)
     config = load_config(args.config)
+    if args.lockstep:
+        from .hil import lockstep_config         # no MuJoCo here: that is the emulator's side
+        config = lockstep_config(config, config.loop.rate_hz, overload_check=True)
     from controller import make_controller
     controller = make_controller(args.controller, config.design, config.gait)
     board = SensorBoard(args.board, config.board.baudrate).open() if args.board else None

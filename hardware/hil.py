@@ -31,7 +31,7 @@ import numpy as np
 
 from .config import TICKS_PER_RAD, RobotConfig
 
-__all__ = ["SimPhysics", "HilResult", "run_hil_trial", "run_reference_trial", "sim_emulator"]
+__all__ = ["SimPhysics", "HilResult", "run_hil_trial", "run_reference_trial", "sim_emulator", "lockstep_config"]
 
 _TORQUE_GAIN = 1000.0
 """Present Load units per unit of (actuator force / stall torque): 0.1 % each."""
@@ -72,6 +72,7 @@ class SimPhysics:
             settle(model, data, SETTLE_TIME)
             data.time = 0.0
         mujoco.mj_forward(model, data)
+        self.plant.sensors.read(data)       # compiles the sensor kernel now, not inside a bus reply
         self._head_site = model.site("head_joint").id
         self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
         self._qvel = np.array([model.jnt_dofadr[model.joint(n).id] for n in self.plant.layout.names])
@@ -213,8 +214,9 @@ def run_hil_trial(robot: RobotConfig, trial, *, log_dir=None, realtime: bool = F
 
     The host's overload check is off unless ``overload_check``: the simulated position
     servos saturate at the design's stall torque (Present Load 100 %) during a climb, and
-    the direct simulation, which the HIL trial is compared with, has no such check. Every
-    other safety check runs as on the robot."""
+    the direct simulation, which the HIL trial is compared with, has no such check. The
+    other checks run with widened timeouts (:func:`lockstep_config`): in lock-step a hold
+    would step the simulation with held goals, so host load must never cause one."""
     from controller import make_controller
 
     from .board import SensorBoard
@@ -223,7 +225,7 @@ def run_hil_trial(robot: RobotConfig, trial, *, log_dir=None, realtime: bool = F
     from .plant import HardwarePlant
 
     rate = trial.control_rate
-    robot = robot.replace(loop=_loop_settings(robot, rate, overload_check))
+    robot = lockstep_config(robot, rate, overload_check)
     emu = sim_emulator(robot, trial)
     physics = emu.physics
     with emu:
@@ -286,7 +288,20 @@ def run_reference_trial(robot: RobotConfig, trial) -> HilResult:
                      physics.reason, physics.steps)
 
 
-def _loop_settings(robot: RobotConfig, rate: float, overload_check: bool):
+LOCKSTEP_TIMEOUT_MS = 1000.0
+"""Safety timeouts in lock-step HIL, ms: the wall clock does not move the simulation, so
+a host or emulator slowed by other load must not hold (and so change) the trial."""
+LOCKSTEP_LATENCY_TIMER_MS = 50.0
+
+
+def lockstep_config(robot: RobotConfig, rate: float, overload_check: bool = False) -> RobotConfig:
+    """``robot`` for a lock-step HIL run: control rate ``rate``, the timeouts widened
+    (:data:`LOCKSTEP_TIMEOUT_MS`, SDK latency timer :data:`LOCKSTEP_LATENCY_TIMER_MS`),
+    the overload check off unless ``overload_check``."""
     import dataclasses
-    loop = dataclasses.replace(robot.loop, rate_hz=float(rate))
-    return loop if overload_check else dataclasses.replace(loop, overload_percent=math.inf)
+    loop = dataclasses.replace(robot.loop, rate_hz=float(rate), sensor_timeout_ms=LOCKSTEP_TIMEOUT_MS,
+                               bus_timeout_ms=LOCKSTEP_TIMEOUT_MS, hold_ms=LOCKSTEP_TIMEOUT_MS)
+    if not overload_check:
+        loop = dataclasses.replace(loop, overload_percent=math.inf)
+    bus = dataclasses.replace(robot.bus, latency_timer_ms=LOCKSTEP_LATENCY_TIMER_MS)
+    return robot.replace(loop=loop, bus=bus)

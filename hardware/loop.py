@@ -158,8 +158,8 @@ def _wait_until(deadline: float) -> None:
 def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: SafetyMonitor | None = None,
              stop=None) -> LoopResult:
     """Run ``controller`` on ``plant`` (a :class:`hardware.plant.HardwarePlant`) for
-    ``config``'s ticks (see module docs). ``stop()`` is asked after every tick; a true
-    value (e.g. a message) ends the trial as "stopped"."""
+    ``config``'s ticks (see module docs). ``stop()`` is asked after every tick's read;
+    a true value (e.g. a message) ends the trial as "stopped" before the controller runs."""
     rc = plant.config
     safety = safety or SafetyMonitor(rc)
     n = config.n_ticks(rc.gait.period)
@@ -200,6 +200,11 @@ def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: Sa
                     result.end, result.message = name, f"stopped by {name}"
                     break
                 frame = plant.read()
+                if stop is not None:
+                    why = stop()      # after the read: in lock-step HIL the read follows the last step
+                    if why:
+                        result.end, result.message = "stopped", str(why)
+                        break
                 st = plant.last_state
                 now = time.monotonic()
                 verdict = safety.check(now, st.ok, st.result, st.alerts, st.effort,
@@ -228,11 +233,6 @@ def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: Sa
                 bus_t.append(st.seconds + write_s)
                 k += 1
                 result.ticks += 1
-                if stop is not None:
-                    why = stop()
-                    if why:
-                        result.end, result.message = "stopped", str(why)
-                        break
             else:
                 result.end, result.message = "completed", f"ran {result.ticks} ticks"
             if not result.end:

@@ -63,14 +63,14 @@ class HardwarePlant:
         """Goal ticks of ``angles`` (rad), clamped to the joint limits; a non-finite
         angle keeps the previous goal (or the joint's zero clamped into its limits)."""
         q = np.asarray(angles, dtype=float)
-        raw = self._zero + self._dir * q * TICKS_PER_RAD
-        bad = ~np.isfinite(raw)
+        with np.errstate(over="ignore", invalid="ignore"):
+            raw = self._zero + self._dir * q * TICKS_PER_RAD
+        bad = ~np.isfinite(q)
         if bad.any():
             prev = self.last_ticks if self.last_ticks is not None else np.clip(self._zero, self._lo, self._hi)
             raw = np.where(bad, prev, raw)
-        t = np.rint(raw).astype(np.int64)
-        out = np.clip(t, self._lo, self._hi)
-        self.clamped += int(np.count_nonzero(out != t))
+        out = np.rint(np.clip(raw, self._lo, self._hi)).astype(np.int64)   # clip first: no overflow
+        self.clamped += int(np.count_nonzero((raw < self._lo - 0.5) | (raw > self._hi + 0.5)))
         return out
 
     # ------------------------------------------------------------ Plant
