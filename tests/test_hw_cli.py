@@ -1,0 +1,167 @@
+"""``climbcap hw``: check, run and emulate end to end on the emulator's pseudo-terminals,
+and the one-line errors (missing port, wrong ID, model mismatch, malformed config)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cli_run import assert_one_error_line, run
+from hardware.emulator import Emulator
+from hardware.testing import EXAMPLE_CONFIG, example_config
+
+CLIMBCAP = str(Path(sys.executable).with_name("climbcap"))
+
+
+@pytest.fixture
+def emu():
+    e = Emulator.for_config(example_config()).start()
+    yield e
+    e.stop()
+
+
+def _config_with(tmp_path, old: str, new: str) -> Path:
+    text = EXAMPLE_CONFIG.read_text()
+    assert old in text
+    path = tmp_path / "robot.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def test_check_lists_servos_and_the_sensor_stream(emu, capsys):
+    code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(EXAMPLE_CONFIG),
+                         "--board", emu.board_path, "--seconds", "0.3")
+    assert code == 0, err
+    lines = out.splitlines()
+    assert lines[0].startswith(f"{emu.bus_path}: 35 servos answered, models match")
+    assert "ID   7  body_pitch_2       2XL430-W250   11.1 V  ok" in out
+    rate = float(next(l for l in lines if "sensor board" in l).split("sensor board ")[1].split()[0])
+    assert 150 < rate < 250          # the emulated board sends 200 frames/s
+    assert emu.all_torque_off()      # check changes nothing
+
+
+def test_check_reports_and_reboots_a_hardware_error(emu, capsys):
+    emu.servos[9].raise_hardware_error(1 << 2)
+    code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(EXAMPLE_CONFIG))
+    assert "ID   9  body_pitch_4       2XL430-W250   11.1 V  hardware error: overheating" in out
+    assert_one_error_line(code, "", err, "servo ID 9 (body_pitch_4)", "overheating", "--reboot")
+    code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(EXAMPLE_CONFIG),
+                         "--reboot")
+    assert code == 0, err
+    assert emu.servos[9].reboots == 1 and "hardware error" not in out
+
+
+def test_missing_port(capsys, tmp_path):
+    code, out, err = run(capsys, "hw", "check", "--port", str(tmp_path / "ttyUSB7"), "--config", str(EXAMPLE_CONFIG))
+    assert_one_error_line(code, out, err, "ttyUSB7: no such serial port", "is the USB adapter plugged in?")
+
+
+def test_wrong_id(emu, capsys, tmp_path):
+    cfg = _config_with(tmp_path, "body_yaw_3 = { id = 3,", "body_yaw_3 = { id = 42,")
+    code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(cfg))
+    assert_one_error_line(code, out, err, "servo ID 42 (body_yaw_3): no reply to PING",
+                          "34 of 35 configured IDs answered", "check this ID")
+
+
+def test_model_mismatch(emu, capsys, tmp_path):
+    cfg = _config_with(tmp_path, 'antenna_pitch = { id = 35, model = "XL430-W250"',
+                       'antenna_pitch = { id = 35, model = "XC330-T288"')
+    code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--config", str(cfg), "--cycles", "1")
+    assert err.splitlines()[0].startswith("climbcap: warning: no --board")
+    assert_one_error_line(code, out, "\n".join(err.splitlines()[1:]),
+                          "servo ID 35 (antenna_pitch): is model 1060 (XL430-W250)",
+                          "the configuration says XC330-T288 (1220)", "fix joints.antenna_pitch.model")
+    assert emu.all_torque_off()
+
+
+@pytest.mark.parametrize("old, new, needles", [
+    ("[bus]", "[bus", ("is not valid TOML",)),
+    ("body_yaw_2 = { id = 2,", "body_yaw_2 = { id = 1,", ("joints.body_yaw_2.id", "ID 1 is also the servo of body_yaw_1")),
+    ("lift_6_right = {", "lift_7_right = {", ("has no servo for 1 joint(s)", "lift_6_right")),
+    ("min_deg = -45, max_deg = 45 }", "min_deg = -45, max_deg = 60 }", ("joints.body_yaw_1.max_deg", "above the design's limit 45 deg")),
+    ("rate_hz = 100", 'rate_hz = "fast"', ("loop.rate_hz must be a number",)),
+    ("baudrate = 1000000", "baudrate = 1000001", ("bus.baudrate must be a rate dynamixel-sdk can open",)),
+    ('model = "2XL430-W250"', 'model = "AX-12"', ("unknown servo model 'AX-12'",)),
+])
+def test_malformed_config(capsys, tmp_path, old, new, needles):
+    cfg = _config_with(tmp_path, old, new)
+    code, out, err = run(capsys, "hw", "check", "--port", "/dev/null", "--config", str(cfg))
+    assert_one_error_line(code, out, err, str(cfg), *needles)
+
+
+def test_missing_config(capsys, tmp_path):
+    code, out, err = run(capsys, "hw", "check", "--port", "/dev/null", "--config", str(tmp_path / "robot.toml"))
+    assert_one_error_line(code, out, err, "no such robot configuration file", "robot_example.toml")
+
+
+def test_run_writes_a_log_replay_reads(emu, capsys, tmp_path):
+    code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--board", emu.board_path,
+                         "--config", str(EXAMPLE_CONFIG), "--controller", "open-loop", "--cycles", "0.2",
+                         "--log", str(tmp_path / "out"), "--obstacle", "box:0.15")
+    assert code == 0, err
+    assert out.startswith("completed: ran 60 ticks; torque off on all 35 servos (confirmed); 60 ticks, 0 missed")
+    assert emu.all_torque_off()
+    timing = json.loads((tmp_path / "out" / "timing.json").read_text())
+    assert timing["missed_ticks"] == 0 and timing["period_error_median_ms"] < 1.0
+    code, out, err = run(capsys, "replay", str(tmp_path / "out" / "frames.jsonl"), "--controller", "open-loop",
+                         "--json")
+    assert code == 0, err
+    assert json.loads(out)["frames"] == 60 and json.loads(out)["source"] == "hardware"
+    header = (tmp_path / "out" / "decisions.csv").read_text().splitlines()[0]
+    assert header.startswith("time,phase,body_yaw_1")
+
+
+def test_emulate_prints_its_ports_and_serves_a_host(capsys, tmp_path):
+    proc = subprocess.Popen([CLIMBCAP, "hw", "emulate"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        bus = proc.stdout.readline().split()
+        board = proc.stdout.readline().split()
+        assert bus[0] == "bus" and board[0] == "board" and Path(bus[1]).exists()
+        code, out, err = run(capsys, "hw", "check", "--port", bus[1], "--board", board[1],
+                             "--config", str(EXAMPLE_CONFIG), "--seconds", "0.2")
+        assert code == 0, err
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    assert proc.returncode == 0
+
+
+def test_emulate_sim_runs_a_lockstep_trial(tmp_path):
+    proc = subprocess.Popen([CLIMBCAP, "hw", "emulate", "--sim", "box:0.15", "--cycles", "0.3"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        bus = proc.stdout.readline().split()[1]
+        board = proc.stdout.readline().split()[1]
+        host = subprocess.run([CLIMBCAP, "hw", "run", "--port", bus, "--board", board, "--config",
+                               str(EXAMPLE_CONFIG), "--cycles", "0.3", "--lockstep", "--log", str(tmp_path / "o")],
+                              capture_output=True, text=True, timeout=120)
+        assert host.returncode == 0, host.stderr
+        assert host.stdout.startswith("completed: ran 90 ticks")
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=20)
+    assert "simulation: timeout after 90 ticks" in err
+
+
+def test_hw_help_stays_light(capsys):
+    code, out, _ = run(capsys, "hw", "--help")
+    assert code == 0 and "check" in out and "emulate" in out
+    probe = ("import sys; from climbcap.cli import main\n"
+             "try:\n    main(['hw', 'run', '--help'])\nexcept SystemExit:\n    pass\n"
+             "print(sorted(m for m in ('mujoco', 'pinocchio', 'casadi', 'dynamixel_sdk', 'serial', 'hardware.bus') "
+             "if m in sys.modules), file=sys.stderr)")
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stderr.strip() == "[]", proc.stderr
+
+
+def test_hardware_never_imports_pinocchio_or_casadi():
+    probe = ("import sys, hardware.bus, hardware.loop, hardware.plant, hardware.board, hardware.emulator, "
+             "hardware.trial_log, hardware.cli; "
+             "print(sorted(m for m in ('mujoco', 'pinocchio', 'casadi') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stdout + proc.stderr
