@@ -36,6 +36,7 @@ def main(argv=None) -> int:
     ap.add_argument("--baud", type=int, default=3_000_000)
     ap.add_argument("--no-pace", action="store_true", help="emulator answers at once (no wire time)")
     ap.add_argument("--controller", default="feedback")
+    ap.add_argument("--priority", type=int, default=50, help="SCHED_FIFO priority of the loop (0: normal scheduler)")
     ap.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
     args = ap.parse_args(argv)
 
@@ -66,7 +67,8 @@ def main(argv=None) -> int:
         ticks = int(round(args.seconds * config.loop.rate_hz))
         tx0, rx0 = bus.port.tx_bytes, bus.port.rx_bytes
         t0 = time.perf_counter()
-        result = run_loop(plant, controller, LoopConfig(rate_hz=config.loop.rate_hz, ticks=ticks))
+        result = run_loop(plant, controller, LoopConfig(rate_hz=config.loop.rate_hz, ticks=ticks,
+                                                        priority=args.priority or None))
         wall = time.perf_counter() - t0
         tx, rx = bus.port.tx_bytes - tx0, bus.port.rx_bytes - rx0
         bus.close()
@@ -84,10 +86,10 @@ def main(argv=None) -> int:
         "end": result.end, "message": result.message, "torque": result.torque_message,
         **t, "late_ticks_over_1ms": int((lat > 1e-3).sum()),
         "bytes_per_tick": per_tick, "wire_time_limit_ms": limit * 1e3,
-        "cpu_count": os.cpu_count(),
+        "cpu_count": os.cpu_count(), "priority": result.priority,
     }
     print(f"{figures['servos']} servos, {args.baud} baud, {'paced' if figures['paced'] else 'unpaced'} emulator, "
-          f"{wall:.1f} s, {t['ticks']} ticks at {config.loop.rate_hz:g} Hz ({result.end})")
+          f"{wall:.1f} s, {t['ticks']} ticks at {config.loop.rate_hz:g} Hz ({result.end}; loop {result.priority})")
     print(f"  period error   median {t['period_error_median_ms']:.3f} ms, p99 {t['period_error_p99_ms']:.3f} ms, "
           f"max {t['period_error_max_ms']:.3f} ms")
     print(f"  missed ticks   {t['missed_ticks']}; started > 1 ms late: {figures['late_ticks_over_1ms']}")

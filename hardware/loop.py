@@ -23,7 +23,9 @@ controller per tick.
 
 from __future__ import annotations
 
+import gc
 import math
+import os
 import signal
 import threading
 import time
@@ -52,6 +54,10 @@ class LoopConfig:
     ticks: int | None = None
     realtime: bool = True
     handle_signals: bool = True
+    priority: int | None = None
+    """SCHED_FIFO priority (1..99) for the loop's thread while it runs, if the OS allows
+    it (root or CAP_SYS_NICE); None keeps the normal scheduler. :attr:`LoopResult.priority`
+    says what was obtained."""
 
     def n_ticks(self, gait_period: float) -> int:
         if self.ticks is not None:
@@ -115,6 +121,7 @@ class LoopResult:
     exception: BaseException | None = None
     timing: TimingStats | None = None
     controller: str = ""
+    priority: str = "normal"
     log: object = None
     """The controller's :class:`controller.log.DecisionLog` (one row per frame)."""
 
@@ -168,6 +175,9 @@ def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: Sa
     starts, late, bus_t, comp_t = [], [], [], []
     missed = 0
     board = plant.board
+    gc.collect()
+    gc.freeze()                 # existing objects leave the collector's view: shorter GC pauses
+    old_policy = _raise_priority(config.priority, result)
     with _Signals(config.handle_signals) as sig:
         try:
             _warm_up(plant, controller)
@@ -245,10 +255,33 @@ def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: Sa
         finally:
             result.off_time = time.monotonic()
             result.torque_off, result.torque_message = plant.bus.torque_off_all()
+            gc.unfreeze()
+            _restore_priority(old_policy)
     result.log = getattr(controller, "log", None)
     result.timing = TimingStats(config.rate_hz, np.array(starts), np.array(late), np.array(bus_t),
                                 np.array(comp_t), missed)
     return result
+
+
+def _raise_priority(priority, result):
+    if priority is None or not hasattr(os, "sched_setscheduler"):
+        return None
+    try:
+        old = (os.sched_getscheduler(0), os.sched_getparam(0))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+        result.priority = f"SCHED_FIFO {int(priority)}"
+        return old
+    except (OSError, ValueError) as exc:
+        result.priority = f"normal (SCHED_FIFO refused: {exc})"
+        return None
+
+
+def _restore_priority(old) -> None:
+    if old is not None:
+        try:
+            os.sched_setscheduler(0, old[0], old[1])
+        except OSError:
+            pass
 
 
 def _warm_up(plant, controller) -> None:
