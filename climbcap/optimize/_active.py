@@ -37,6 +37,9 @@ class PhaseState:
 
     tau: float
     branches: tuple
+    first: tuple[int, int]            # the lowest support and the second contact
+    steps: tuple                      # per tip about an edge: (end, end, support found)
+    beyond: tuple                     # per tip but the last: the coordinate tipped beyond
     facet: tuple[int, int, int]
     support: tuple[int, ...]
     stance_feet: tuple[int, ...]
@@ -54,7 +57,7 @@ class ActiveSet:
     torque_candidate: int           # 0: raise angle 0, 1: top angle, 2: interior critical angle
 
     def key(self) -> tuple:
-        return (tuple((p.branches, p.facet, p.support, p.hull) for p in self.phases),
+        return (tuple((p.branches, p.first, p.steps, p.support, p.hull) for p in self.phases),
                 self.h0_phase, self.hook, self.lever, self.torque_candidate)
 
 
@@ -77,6 +80,18 @@ def _facet(world: np.ndarray, heights: np.ndarray, com: np.ndarray, scale: float
     if best is None:
         raise ValueError("the rest has fewer than three non-collinear contacts")
     return tuple(int(i) for i in best)
+
+
+def _walk(trace: np.ndarray):
+    """(first, steps, beyond) from a walk record of :func:`climbcap.rest.rest_on_ground`."""
+    first = (int(trace[0, 0]), int(trace[0, 1]))
+    steps = tuple((int(a), int(b), int(c)) for a, b, c in trace[1:] if c >= 0)
+    if first[1] < 0 or not steps:
+        raise ValueError("the rest did not end on a contact triangle")
+    beyond = []
+    for (a, b, c), (a2, b2, _) in zip(steps, steps[1:]):
+        beyond.append(0 if (a2, b2) == (b, c) else 1 if (a2, b2) == (a, c) else 2)
+    return first, steps, tuple(beyond)
 
 
 def _hull(xy: np.ndarray, ids: np.ndarray) -> tuple[int, ...]:
@@ -103,6 +118,7 @@ def active_set(design: RobotDesign, gait: GaitParameters, *, samples: int = 24,
     for s, tau in enumerate(pose.phase):
         scale = float(np.ptp(supports[s], axis=0).max())
         facet = _facet(world[s], heights[s], rest.com[s], scale)
+        first, steps, beyond = _walk(rest.walk[s])
         stance = pose.stance[s].reshape(-1)
         stance_feet = np.flatnonzero(stance)
         contact = heights[s] <= CONTACT_TOLERANCE
@@ -112,7 +128,7 @@ def active_set(design: RobotDesign, gait: GaitParameters, *, samples: int = 24,
         phases.append(PhaseState(
             tau=float(tau),
             branches=tuple(tuple(row) for row in leg_branches(gait, N, float(tau))),
-            facet=facet, support=tuple(int(i) for i in support),
+            first=first, steps=steps, beyond=beyond, facet=facet, support=tuple(int(i) for i in support),
             stance_feet=tuple(int(i) for i in stance_feet),
             hull=_hull(world[s, :, :2], support)))
     head_height = rest.transform(kin.head_joint)[:, 2]

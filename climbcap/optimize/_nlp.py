@@ -27,7 +27,9 @@ from ._phase import GRAVITY, nominal_function, phase_function
 __all__ = ["Group", "Solution", "BoundsNLP", "bounds_nlp"]
 
 _IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-          "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": 200}
+          "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-8, "ipopt.max_iter": 200,
+          "ipopt.constr_viol_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
+          "ipopt.mu_oracle": "probing"}
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,8 @@ class Solution:
     lam_x: np.ndarray
     seconds: float
     p: np.ndarray = field(repr=False, default=None)
+    phases: list = field(default_factory=list)     # the sampled phases in the problem
+    nlp: object = field(repr=False, default=None)
 
 
 def _design_rules(P: dict) -> dict:
@@ -77,21 +81,30 @@ def _design_rules(P: dict) -> dict:
     }
 
 
+WALK_TIE = 1e-8
+"""Supports whose touching angles differ by less (rad) tie: the numerics break ties
+within 1e-9 rad (:mod:`climbcap._kernels`), so a start on a border is feasible."""
+
+
 class BoundsNLP:
     """See the module docs. ``objective``: ``"H_max"`` or ``"margin"``."""
 
     def __init__(self, N: int, electronics_segment: int, mirror: bool, top_angle: float,
                  vary: tuple[str, ...], samples: int, margin: float,
                  torque_fraction: float | None, mass_budget: float | None, per_kg: bool,
-                 design_rules: bool, objective: str, edges: int):
-        self.N, self.S, self.K = N, samples, edges
+                 design_rules: bool, objective: str, edges: int, phases: int,
+                 walk_steps: int):
+        self.N, self.samples, self.K, self.W = N, samples, edges, walk_steps
+        W = walk_steps
+        self.S = S = phases          # phases in the problem (a subset of the samples)
         self.vary = vary
         self.fixed = tuple(n for n in PARAMETERS if n not in vary)
-        n_sup, S, K = 6 * N, samples, self.K
+        n_sup, K = 6 * N, self.K
         x, t = ca.MX.sym("x", len(vary)), ca.MX.sym("t")
         pf = ca.MX.sym("fixed", len(self.fixed))
-        shapes = {"tau": (1, S), "wraps": (2 * N, S), "stance": (2 * N, S), "facet": (n_sup, 3 * S),
-                  "gap_support": (2 * N, S), "edge_a": (n_sup, K * S), "edge_b": (n_sup, K * S),
+        shapes = {"tau": (1, S), "wraps": (2 * N, S), "stance": (2 * N, S),
+                  "first": (n_sup, 2 * S), "steps": (n_sup, 3 * W * S), "taken": (W, S),
+                  "final": (W, S), "beyond": (3, W * S), "gap_support": (2 * N, S), "edge_a": (n_sup, K * S), "edge_b": (n_sup, K * S),
                   "hull_ok": (1, S), "w_h0": (S, 1), "w_hook": (2 * S, 1), "lever_h": (1, 1),
                   "w_torque": (3, 1)}
         data = {k: ca.MX.sym(k, *v) for k, v in shapes.items()}
@@ -101,9 +114,10 @@ class BoundsNLP:
         design, gait = full[:len(DESIGN_PARAMETERS)], full[len(DESIGN_PARAMETERS):]
         P = dict(zip(PARAMETERS, [pieces[n] for n in PARAMETERS]))
 
-        F = phase_function(N, electronics_segment, mirror, edges).map(S)
-        H, hooks, margins, _, bary, gap, _ = F(
-            design, gait, data["tau"], data["wraps"], data["stance"], data["facet"],
+        F = phase_function(N, electronics_segment, mirror, edges, walk_steps).map(S)
+        H, hooks, margins, walk, bary, gap, _ = F(
+            design, gait, data["tau"], data["wraps"], data["stance"], data["first"],
+            data["steps"], data["taken"], data["final"], data["beyond"],
             data["gap_support"], data["edge_a"], data["edge_b"])
         L_c, L, arms, front_mass, total_mass = nominal_function(N, electronics_segment, top_angle)(design)
         h0 = H @ data["w_h0"]
@@ -129,13 +143,14 @@ class BoundsNLP:
             blocks.append(("mass", total_mass, -np.inf, mass_budget, "kg", False))
         if design_rules:
             blocks += [(f"rule: {k}", v, 0.0, np.inf, "m", False) for k, v in _design_rules(P).items()]
-        # Region borders where the bounds jump are constraints: the robot tips off its rest
-        # facet, or a stance foot leaves the gap tolerance (the margin drops). Borders where
-        # they only kink (a new support touches, a leg changes branch, another phase
-        # becomes the argmax, the hull gains a vertex) are crossed by re-solving with the
-        # active set found at the optimum (:mod:`._search`).
-        blocks += [("region: centre of mass over the rest facet", ca.reshape(bary, -1, 1),
-                    0.0, np.inf, "", True),
+        # Region borders are constraints where the rest changes (another support would
+        # touch first in its walk, the walk would end on another triangle) and for pinned
+        # stance feet (:mod:`._search`); borders where the bounds only kink
+        # conservatively (another phase becomes the argmax, the hull gains a vertex, a
+        # leg changes branch) are crossed by solving again with the active set found at
+        # the optimum.
+        blocks += [("region: the rest's walk", ca.reshape(walk, -1, 1), -WALK_TIE, np.inf, "", True),
+                   ("region: where the walk ends", ca.reshape(bary, -1, 1), 0.0, np.inf, "", True),
                    ("region: stance feet within the gap tolerance", ca.reshape(gap, -1, 1),
                     0.0, np.inf, "m", True)]
         groups, gs, lbg, ubg, start = [], [], [], [], 0
@@ -156,36 +171,54 @@ class BoundsNLP:
                                 _IPOPT)
 
     # ---------------------------------------------------------------- numbers in
-    def pack(self, fixed_values: np.ndarray, active: ActiveSet, pins=frozenset()) -> np.ndarray:
-        """The parameter vector for ``active`` (and the fixed parameters' values); ``pins``:
-        (phase, foot) pairs held within the stance-gap tolerance."""
-        N, S, K, n_sup = self.N, self.S, self.K, 6 * self.N
-        if len(active.phases) != S:
-            raise ValueError(f"active set has {len(active.phases)} phases, the problem {S}")
+    def pack(self, fixed_values: np.ndarray, active: ActiveSet, phases, pins=frozenset()
+             ) -> np.ndarray:
+        """The parameter vector for ``active`` restricted to the sampled ``phases`` (at
+        most :attr:`S`; the first is repeated to fill), the fixed parameters' values, and
+        ``pins``: (phase, foot) pairs held within the stance-gap tolerance."""
+        N, S, K = self.N, self.S, self.K
+        phases = list(phases)
+        if not 0 < len(phases) <= S or len(active.phases) != self.samples:
+            raise ValueError(f"{len(phases)} phases of {len(active.phases)} for a problem of "
+                             f"{S} of {self.samples}")
+        order = phases + [phases[0]] * (S - len(phases))
         v = {k: np.zeros(shape) for k, shape in self.shapes.items()}
-        for s, ph in enumerate(active.phases):
-            v["tau"][0, s] = ph.tau
+        for col, s in enumerate(order):
+            ph = active.phases[s]
+            v["tau"][0, col] = ph.tau
             for k in range(N):
                 for side in range(2):
                     br = ph.branches[k][side]
-                    v["wraps"][2 * k + side, s] = br.wraps
-                    v["stance"][2 * k + side, s] = float(br.stance)
-            for c, i in enumerate(ph.facet):
-                v["facet"][i, 3 * s + c] = 1.0
+                    v["wraps"][2 * k + side, col] = br.wraps
+                    v["stance"][2 * k + side, col] = float(br.stance)
+            for c, i in enumerate(ph.first):
+                v["first"][i, 2 * col + c] = 1.0
+            W = self.W
+            if len(ph.steps) > W:
+                raise ValueError(f"a rest walk of {len(ph.steps)} tips exceeds {W}")
+            steps = list(ph.steps) + [ph.steps[-1]] * (W - len(ph.steps))
+            for k, tri in enumerate(steps):
+                for j, i in enumerate(tri):
+                    v["steps"][i, 3 * W * col + 3 * k + j] = 1.0
+                taken = k < len(ph.steps)
+                v["taken"][k, col] = float(taken)
+                v["final"][k, col] = float(k == len(ph.steps) - 1)
+                code = ph.beyond[k] if k < len(ph.beyond) else 0
+                v["beyond"][code, W * col + k] = 1.0
             for m in ph.support:
                 if (s, m) in pins:
-                    v["gap_support"][m, s] = 1.0
+                    v["gap_support"][m, col] = 1.0
             hull = ph.hull
             if len(hull) > K:
                 raise ValueError(f"a support hull of {len(hull)} edges exceeds {K}")
             edges = list(zip(hull, hull[1:] + hull[:1])) if hull else [(0, 1)]
             edges += [edges[0]] * (K - len(edges))
             for e, (a, b) in enumerate(edges):
-                v["edge_a"][a, K * s + e] = 1.0
-                v["edge_b"][b, K * s + e] = 1.0
-            v["hull_ok"][0, s] = 1.0 if hull else 0.0
-        v["w_h0"][active.h0_phase, 0] = 1.0
-        v["w_hook"][2 * active.hook[0] + active.hook[1], 0] = 1.0
+                v["edge_a"][a, K * col + e] = 1.0
+                v["edge_b"][b, K * col + e] = 1.0
+            v["hull_ok"][0, col] = 1.0 if hull else 0.0
+        v["w_h0"][phases.index(active.h0_phase), 0] = 1.0
+        v["w_hook"][2 * phases.index(active.hook[0]) + active.hook[1], 0] = 1.0
         v["lever_h"][0, 0] = 1.0 if active.lever == "L_h" else 0.0
         v["w_torque"][active.torque_candidate, 0] = 1.0
         return np.concatenate([np.asarray(fixed_values, float)]

@@ -11,6 +11,8 @@ if no explored gait meets it, the result is ``infeasible`` and says how close it
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -96,6 +98,15 @@ def _feasible(problem: Problem, pt: _Point, slack: float = 1e-9) -> bool:
 
 
 # ------------------------------------------------------------------ the search
+_PHASE_SIZES = (4, 8, 12, 16)
+_TRUST_RADIUS = 0.1
+"""Each region solve stays within this fraction of every variable's range of its start..."""
+_TRUST_MIN = 1e-3
+"""... shrunk tenfold, down to this, where IPOPT finds no feasible point within it."""
+_WALK_STEPS = 2
+"""Tips about an edge the problem has room for at first (more: it is rebuilt larger)."""
+_PHASE_MARGIN = 0.01
+"""m: a phase whose margin is this close to the requirement is in the problem."""
 _MAX_HOPS = 3
 """Region borders crossed from one region optimum (those with the largest multipliers)."""
 
@@ -107,45 +118,81 @@ class _Search:
         self.iterations = 0
         self.regions = 0
         self._edges: dict[str, int] = {}
+        self._walk: dict[str, int] = {}
 
-    def nlp(self, objective: str, edges: int = 0) -> BoundsNLP:
-        """The problem for ``objective`` with room for ``edges`` hull edges (at least the
-        default, :func:`._phase.max_edges`; the largest built so far is reused)."""
+    def nlp(self, objective: str, A, phases: int) -> BoundsNLP:
+        """The problem for ``objective`` with room for the hull edges and rest walks of
+        ``A`` and for ``phases`` sampled phases (sizes rounded up and only ever grown, so
+        that few problems are built)."""
         pr, d = self.problem, self.problem.design
-        edges = max(edges, max_edges(d.n_segments), self._edges.get(objective, 0))
-        self._edges[objective] = edges
+        edges = max(max(len(ph.hull) for ph in A.phases), max_edges(d.n_segments),
+                    self._edges.get(objective, 0))
+        walk = max(max(len(ph.steps) for ph in A.phases), _WALK_STEPS,
+                   self._walk.get(objective, 0))
+        self._edges[objective], self._walk[objective] = edges, walk
+        size = next((n for n in _PHASE_SIZES if n >= phases), pr.samples)
         top = min(math.pi / 2, d.limits.body_pitch[1])
         return bounds_nlp(d.n_segments, d.masses.electronics_segment, pr.gait.mirror, top,
                           pr.vary, pr.samples, pr.margin, pr.torque_fraction, pr.mass_budget,
-                          pr.per_kg, pr.kind == "design", objective, edges)
+                          pr.per_kg, pr.kind == "design", objective, edges,
+                          min(size, pr.samples), walk)
+
+    def _phases(self, pt: _Point, objective: str) -> set[int]:
+        """The phases that can bind near ``pt``: the argmaxes of h0 and L_h and every phase
+        whose margin is within :data:`_PHASE_MARGIN` of the requirement (or of the
+        smallest, when the margin itself is maximized)."""
+        A, margins = pt.active, pt.report.stability.margin
+        floor = self.problem.margin if objective == "H_max" else margins.min()
+        near = set(np.flatnonzero(margins < floor + _PHASE_MARGIN).tolist())
+        return near | {A.h0_phase, A.hook[0]}
 
     def explore(self, start: _Point, objective: str):
         """Best verified (point, solution) over the regions reached from ``start``.
 
-        A stance foot may leave the gap tolerance on the way (the margin drops where it
-        does); where that leaves a phase's margin short of the requirement, the foot is
-        pinned inside the tolerance and the region solved again.
+        Best first: the most promising point is solved next, in its region and within a
+        trust radius that grows while solves succeed and shrinks where IPOPT finds no
+        feasible point. Each solve keeps the phases that can bind; a phase that then falls
+        short joins them. A stance foot may leave the gap tolerance on the way (the margin
+        drops where it does); where that leaves a phase short, the foot is pinned inside
+        the tolerance and the region solved again.
         """
         problem = self.problem
         span = problem.upper - problem.lower
-        queue: list[tuple[_Point, frozenset]] = [(start, frozenset())]
+        heap: list = []
+        counter = itertools.count()
+
+        def push(pt, pins=frozenset(), extra=frozenset(), radius=_TRUST_RADIUS):
+            heapq.heappush(heap, (-self._value(pt, objective), next(counter), pt, pins, extra, radius))
+
+        push(start)
         seen = set()
         best: tuple[_Point, Solution] | None = None
-        while queue and self.regions < problem.max_regions:
-            pt, pins = queue.pop(0)
+        while heap and self.regions < problem.max_regions:
+            _, _, pt, pins, extra, radius = heapq.heappop(heap)
+            if best is not None and self._value(pt, objective) < self._value(best[0], objective) - _AGREEMENT:
+                continue
             try:
-                A = pt.active or active_set(pt.design, pt.gait, samples=problem.samples)
-                pt.active = A
-                nlp = self.nlp(objective, max(len(ph.hull) for ph in A.phases))
-                p = nlp.pack(parameter_values(pt.design, pt.gait, self.fixed_names), A, pins)
+                A = pt.active = pt.active or active_set(pt.design, pt.gait, samples=problem.samples)
+                phases = sorted(self._phases(pt, objective) | extra)
+                nlp = self.nlp(objective, A, len(phases))
+                p = nlp.pack(parameter_values(pt.design, pt.gait, self.fixed_names), A, phases, pins)
             except (ValueError, RestPoseError):
                 continue
-            if (A.key(), pins) in seen:
+            key = (A.key(), pins, tuple(phases), tuple(np.round(pt.x, 9)))
+            if key in seen:
                 continue
-            seen.add((A.key(), pins))
-            sol = nlp.solve(pt.x, self._value(pt, objective), p, problem.lower, problem.upper)
+            seen.add(key)
+            t0 = self._value(pt, objective)
+            while True:                            # the walk's rows are far from linear
+                lower = np.maximum(problem.lower, pt.x - radius * span)
+                upper = np.minimum(problem.upper, pt.x + radius * span)
+                sol = nlp.solve(pt.x, t0, p, lower, upper)
+                self.iterations += sol.iterations
+                if sol.success or radius <= _TRUST_MIN:
+                    break
+                radius *= 0.1
+            sol.phases, sol.nlp = phases, nlp
             self.regions += 1
-            self.iterations += sol.iterations
             if not sol.success:
                 continue
             found = _evaluate(problem, sol.x)
@@ -157,17 +204,22 @@ class _Search:
                     best is None or value > self._value(best[0], objective) + 1e-12):
                 best = (found, sol)
             if not feasible:
-                extra = self._pins(A, found)
-                if extra - pins:
-                    queue.insert(0, (pt, pins | extra))
+                short = set(np.flatnonzero(found.report.stability.margin < problem.margin).tolist())
+                new_pins = self._pins(A, found) - pins
+                if short - set(phases) or new_pins:
+                    push(pt, pins | new_pins, extra | frozenset(short), radius)
                 back = self._backtrack(pt, found)
                 if back is not None:
-                    queue.append((back, frozenset()))
+                    push(back, frozenset(), extra, radius)
                 continue
-            queue.append((found, frozenset()))     # the true active set there, if it differs
-            queue += [(h, frozenset()) for h in self._hops(nlp, sol, span)
-                      if (objective == "margin" or _feasible(problem, h))
-                      and self._value(h, objective) >= value - _AGREEMENT]
+            on_edge = np.any((np.abs(sol.x - lower) < 1e-9 * span) & (lower > problem.lower)
+                             | (np.abs(sol.x - upper) < 1e-9 * span) & (upper < problem.upper))
+            grown = min(_TRUST_RADIUS, 2 * radius) if on_edge else radius
+            push(found, frozenset(), extra, grown)          # the true active set there
+            for h in self._hops(nlp, sol, span):
+                if (objective == "margin" or _feasible(problem, h)) and \
+                        self._value(h, objective) >= value - _AGREEMENT:
+                    push(h, frozenset(), extra, radius)
         return best
 
     def _backtrack(self, start: _Point, end: _Point, steps: int = 8) -> _Point | None:
@@ -240,13 +292,15 @@ def _active_constraints(sol: Solution, nlp: BoundsNLP, problem: Problem) -> list
         for i in np.flatnonzero(np.abs(lam) > _MULTIPLIER_TOL):
             at_lower = np.isfinite(grp.lower) and (not np.isfinite(grp.upper)
                                                    or abs(g[i] - grp.lower) <= abs(g[i] - grp.upper))
-            detail = f"phase {i // K} of {nlp.S}" if grp.name == "margin" else ""
+            detail = (f"phase {sol.phases[min(i // K, len(sol.phases) - 1)]} of {problem.samples}"
+                      if grp.name == "margin" else "")
             out.append(ActiveConstraint(grp.name, detail, float(g[i]),
                                         float(grp.lower if at_lower else grp.upper),
                                         float(-lam[i]), grp.unit))
     for k, name in enumerate(problem.vary):
         lam = sol.lam_x[k]
-        if abs(lam) > _MULTIPLIER_TOL:
+        at_bound = min(abs(sol.x[k] - problem.lower[k]), abs(sol.x[k] - problem.upper[k]))
+        if abs(lam) > _MULTIPLIER_TOL and at_bound <= 1e-7 * (problem.upper[k] - problem.lower[k]):
             at_upper = lam > 0
             note = problem.bound_notes.get(name, ("", ""))[1 if at_upper else 0]
             out.append(ActiveConstraint(f"{name} {'<=' if at_upper else '>='}", note,
@@ -276,7 +330,7 @@ def solve_problem(problem: Problem) -> OptimizeResult:
             success=success, status=status, message=message,
             x=dict(zip(problem.vary, map(float, pt.x))), design=pt.design, gait=pt.gait,
             bounds=pt.report.bounds, objective=pt.objective, min_margin=pt.min_margin,
-            active=[] if sol is None else _active_constraints(sol, search.nlp("H_max"), problem),
+            active=[] if sol is None else _active_constraints(sol, sol.nlp, problem),
             iterations=search.iterations, regions=search.regions,
             time=time.perf_counter() - clock, **base)
 
