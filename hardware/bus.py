@@ -55,6 +55,7 @@ POLL_S = 0.0005
 READ_ADDRESS = ADDR["present_load"]
 """Start of the per-tick read: Present Load/Current (2 B), Velocity (4 B), Position (4 B)."""
 READ_LENGTH = 10
+_RX_TIMEOUT, _RX_CORRUPT = -3001, -3002        # dynamixel_sdk.COMM_RX_TIMEOUT / COMM_RX_CORRUPT
 
 
 def wire_time(nbytes: int, baudrate: int) -> float:
@@ -170,6 +171,9 @@ class ServoBus:
         arrays = config.arrays()
         self._tick_min, self._tick_max = arrays["tick_min"], arrays["tick_max"]
         self.torque_enabled = False
+        self.attempts = 3
+        """Tries of a single-servo transaction (start-up, check) on a timeout or corrupt reply;
+        the per-tick group read is never retried (the safety layer handles its failures)."""
         self.reads = 0
         self.failed_reads = 0
 
@@ -230,8 +234,18 @@ class ServoBus:
         return self._names.get(dxl_id, "?")
 
     # ------------------------------------------------------------ single-servo access
+    def _retry(self, fn, *args):
+        """An SDK transaction, tried up to :attr:`attempts` times while the reply times out
+        or is corrupt (a noisy cable, a busy host); other results return at once."""
+        for _ in range(self.attempts):
+            out = self._call(fn, *args)
+            result = out[1] if isinstance(out, tuple) and len(out) == 3 else out[0]
+            if result not in (_RX_TIMEOUT, _RX_CORRUPT):
+                return out
+        return out
+
     def ping(self, dxl_id: int) -> PingResult:
-        model, result, error = self._call(self.ph.ping, self.port, dxl_id)
+        model, result, error = self._retry(self.ph.ping, self.port, dxl_id)
         if result != 0:
             return PingResult(self.joint(dxl_id), dxl_id, False, message=self._result(result))
         return PingResult(self.joint(dxl_id), dxl_id, True, model, 0)
@@ -239,7 +253,7 @@ class ServoBus:
     def read(self, dxl_id: int, name: str, size: int) -> int:
         """One register by name (signed where it is), raising :class:`ServoError`."""
         fn = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx, 4: self.ph.read4ByteTxRx}[size]
-        value, result, error = self._call(fn, self.port, dxl_id, ADDR[name])
+        value, result, error = self._retry(fn, self.port, dxl_id, ADDR[name])
         if result != 0:
             raise ServoError(self.joint(dxl_id), dxl_id, f"reading {name} failed: {self._result(result)}")
         from .control_table import REGISTERS
@@ -249,7 +263,7 @@ class ServoBus:
     def write(self, dxl_id: int, name: str, size: int, value: int, *, check: bool = True) -> int:
         """Write one register and wait for the status; returns its error byte."""
         fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}[size]
-        result, error = self._call(fn, self.port, dxl_id, ADDR[name], int(value) & ((1 << (8 * size)) - 1))
+        result, error = self._retry(fn, self.port, dxl_id, ADDR[name], int(value) & ((1 << (8 * size)) - 1))
         if check and result != 0:
             raise ServoError(self.joint(dxl_id), dxl_id, f"writing {name} = {value} failed: {self._result(result)}")
         if check and error & 0x7F:

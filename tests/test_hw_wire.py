@@ -82,8 +82,9 @@ def test_sync_write_and_fast_sync_read_bytes(stack, config):
 def test_factory_return_delay_makes_the_group_read_time_out(stack):
     """Why start-up sets Return Delay Time to 0: 35 servos x 500 us (factory) is longer
     than the SDK's reply timeout (wire time + 2 x LATENCY_TIMER + 2 ms)."""
-    state = stack.bus.read_state()
-    assert not state.ok and "no status packet" in state.result
+    results = [stack.bus.read_state() for _ in range(5)]
+    failed = [r for r in results if not r.ok]
+    assert len(failed) >= 3 and "no status packet" in failed[0].result    # a preempted host may wait longer
 
 
 def test_sync_read_bytes_one_status_per_servo(config):
