@@ -10,7 +10,9 @@ from ._api import (DEFAULT_DESIGN_VARY, DEFAULT_GAIT_VARY, DEFAULT_MARGIN, PAPER
                    design_bounds, gait_bounds, optimize_design, optimize_gait)
 from ._result import ActiveConstraint, OptimizeResult
 from ._search import OptimizationError
+from ._sensitivity import QUANTITIES, Sensitivities, sensitivities
 
 __all__ = ["optimize_gait", "optimize_design", "OptimizeResult", "ActiveConstraint",
            "OptimizationError", "gait_bounds", "design_bounds", "DEFAULT_GAIT_VARY",
-           "DEFAULT_DESIGN_VARY", "DEFAULT_MARGIN", "PAPER_VERTICAL_LIMIT"]
+           "DEFAULT_DESIGN_VARY", "DEFAULT_MARGIN", "PAPER_VERTICAL_LIMIT", "sensitivities",
+           "Sensitivities", "QUANTITIES"]

@@ -93,8 +93,7 @@ def _check_margin(margin) -> float:
 def optimize_gait(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *,
                   vary=DEFAULT_GAIT_VARY, bounds: dict | None = None,
                   margin: float = DEFAULT_MARGIN, paper_limit: bool = True,
-                  torque_fraction: float | None = None, samples: int = 24,
-                  max_regions: int = 40) -> OptimizeResult:
+                  torque_fraction: float | None = None, samples: int = 24) -> OptimizeResult:
     """The gait that maximizes H_max for ``design``, starting from ``gait``.
 
     ``vary``: any of ``vertical_amplitude`` (A_v), ``leg_amplitude`` (Theta_leg),
@@ -109,7 +108,7 @@ def optimize_gait(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *,
     lower, upper, notes = _box(design, vary, bounds or {},
                                lambda d, n: gait_bounds(d, n, paper_limit=paper_limit))
     problem = Problem("gait", design, gait, vary, lower, upper, _check_margin(margin),
-                      torque_fraction, None, False, samples, max_regions, notes)
+                      torque_fraction, None, False, samples, notes)
     return solve_problem(problem)
 
 
@@ -117,8 +116,7 @@ def optimize_design(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *,
                     vary=DEFAULT_DESIGN_VARY, bounds: dict | None = None,
                     mass_budget: float | None = None, per_kg: bool = False,
                     segments=None, margin: float = DEFAULT_MARGIN,
-                    torque_fraction: float | None = 0.8, samples: int = 24,
-                    max_regions: int = 40) -> OptimizeResult:
+                    torque_fraction: float | None = 0.8, samples: int = 24) -> OptimizeResult:
     """The design change that maximizes H_max (or H_max per kg with ``per_kg``).
 
     ``vary``: continuous design parameters (dotted names, e.g. ``legs.length``; the
@@ -151,7 +149,7 @@ def optimize_design(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *,
         except ValueError as exc:
             raise OptimizationError(f"segments: {exc}") from None
         problem = Problem("design", start, gait, vary, lower, upper, _check_margin(margin),
-                          torque_fraction, mass_budget, per_kg, samples, max_regions, notes)
+                          torque_fraction, mass_budget, per_kg, samples, notes)
         result = solve_problem(problem)
         if best is None or (result.success and (not best.success or result.objective > best.objective)):
             best = result

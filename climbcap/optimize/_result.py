@@ -61,7 +61,7 @@ class OptimizeResult:
     H_max_start: float
     active: list = field(default_factory=list)
     iterations: int = 0
-    regions: int = 0
+    solves: int = 0
     time: float = 0.0
     versions: dict = field(default_factory=dict)
 
@@ -83,14 +83,14 @@ class OptimizeResult:
                 "min_margin": self.min_margin, "required_margin": self.required_margin,
                 "start": self.start, "H_max_start": self.H_max_start,
                 "active": [c.as_dict() for c in self.active], "iterations": self.iterations,
-                "regions": self.regions, "time": self.time,
+                "solves": self.solves, "time": self.time,
                 "design": design_to_dict(self.design), "gait": dict(vars(self.gait)),
                 "versions": self.versions}
 
     def __repr__(self) -> str:
         x = ", ".join(f"{k}={v:.6g}" for k, v in self.x.items())
         return (f"OptimizeResult({self.kind}: {self.status}, H_max={self.H_max:.6g} m, {x}, "
-                f"binding={self.binding}, iterations={self.iterations}, regions={self.regions}, "
+                f"binding={self.binding}, iterations={self.iterations}, solves={self.solves}, "
                 f"time={self.time:.3f} s)")
 
 

@@ -1,18 +1,17 @@
-"""Gait and design optimization: IPOPT region by region, hopping across region borders.
+"""Gait and design optimization: IPOPT on the exact bounds, checked against Pinocchio.
 
-The bounds are smooth inside a region (one active set, :mod:`._active`) and jump or
-kink between regions. Each region is solved exactly (:mod:`._region`); where the
-optimum sits on a region border with a non-zero multiplier (the objective would grow
-across it), the search steps just across, reads the neighbouring active set from the
-numerics and solves that region too, keeping the best optimum the Pinocchio numbers
-confirm. A start that violates the margin first maximizes the margin the same way:
-if no explored gait meets it, the result is ``infeasible`` and says how close it came.
+The bounds function (:mod:`._exact`) equals the numerics everywhere, but it is only
+piecewise smooth: the stability margin jumps where the rest changes its contact triangle
+or a stance foot crosses the gap tolerance. IPOPT, given exact derivatives of the piece it
+stands on, usually ends on the best border; every result is recomputed with
+:func:`climbcap.bounds.analyze`, and where IPOPT's point is not feasible there, bisection
+on the way from the start finds the last feasible point and IPOPT starts again from it.
+A start that violates the margin first maximizes the margin the same way: if no gait
+found meets it, the result is ``infeasible`` and says how close it came.
 """
 
 from __future__ import annotations
 
-import heapq
-import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -25,17 +24,17 @@ from ..design import RobotDesign
 from ..errors import ClimbcapError, RestPoseError
 from ..gait import GaitParameters
 from ..symbolic import GAIT_PARAMETERS, PARAMETERS, parameter_values, with_parameters
-from ._active import active_set
 from ._nlp import BoundsNLP, Solution, bounds_nlp
-from ._phase import max_edges
 from ._result import ActiveConstraint, OptimizeResult
 
 __all__ = ["Problem", "solve_problem", "OptimizationError"]
 
-_MULTIPLIER_TOL = 1e-9
-_ACTIVE_MULTIPLIER = 1e-6     # a region border holds the optimum back
-_ACTIVE_SLACK = 1e-7
+_MULTIPLIER_TOL = 1e-7
 _AGREEMENT = 1e-7          # m: optimizer vs Pinocchio at the optimum
+_REPAIRS = 8
+"""IPOPT restarts from the last feasible point on the way to an infeasible one."""
+_BISECTIONS = 12
+_GAP = 0.05                # m: the stance-gap tolerance of the stability margin
 
 
 class OptimizationError(ClimbcapError, ValueError):
@@ -57,7 +56,6 @@ class Problem:
     mass_budget: float | None
     per_kg: bool
     samples: int
-    max_regions: int
     bound_notes: dict          # name -> (lower note, upper note)
 
 
@@ -72,7 +70,6 @@ class _Point:
     min_margin: float
     torque: float
     report: object
-    active: object = None
 
 
 def _evaluate(problem: Problem, x: np.ndarray) -> _Point | None:
@@ -88,6 +85,16 @@ def _evaluate(problem: Problem, x: np.ndarray) -> _Point | None:
                   report.stability.min_margin, report.head_raise.case(1).torque, report)
 
 
+def _foot_state(pt: _Point):
+    """(S, 2N) stance-foot heights above the rest and stance flags at ``pt``, from the
+    numbers (the stability margin's support set is built from them)."""
+    from ..bounds import _rest_cycle, model_for
+    robot = model_for(pt.design)
+    pose, _, rest = _rest_cycle(robot, pt.gait, len(pt.report.stability.phase), 0.0)
+    n = 2 * pt.design.n_segments
+    return rest.heights[:, :n], pose.stance.reshape(len(pose), -1)
+
+
 def _feasible(problem: Problem, pt: _Point, slack: float = 1e-9) -> bool:
     ok = pt.min_margin >= problem.margin - slack
     if problem.torque_fraction is not None:
@@ -98,209 +105,123 @@ def _feasible(problem: Problem, pt: _Point, slack: float = 1e-9) -> bool:
 
 
 # ------------------------------------------------------------------ the search
-_PHASE_SIZES = (4, 8, 12, 16)
-_TRUST_RADIUS = 0.1
-"""Each region solve stays within this fraction of every variable's range of its start..."""
-_TRUST_MIN = 1e-3
-"""... shrunk tenfold, down to this, where IPOPT finds no feasible point within it."""
-_WALK_STEPS = 2
-"""Tips about an edge the problem has room for at first (more: it is rebuilt larger)."""
-_PHASE_MARGIN = 0.01
-"""m: a phase whose margin is this close to the requirement is in the problem."""
-_MAX_HOPS = 3
-"""Region borders crossed from one region optimum (those with the largest multipliers)."""
-
-
 class _Search:
     def __init__(self, problem: Problem):
         self.problem = problem
         self.fixed_names = tuple(n for n in PARAMETERS if n not in problem.vary)
         self.iterations = 0
-        self.regions = 0
-        self._edges: dict[str, int] = {}
-        self._walk: dict[str, int] = {}
+        self.solves = 0
 
-    def nlp(self, objective: str, A, phases: int) -> BoundsNLP:
-        """The problem for ``objective`` with room for the hull edges and rest walks of
-        ``A`` and for ``phases`` sampled phases (sizes rounded up and only ever grown, so
-        that few problems are built)."""
+    def nlp(self, objective: str) -> BoundsNLP:
         pr, d = self.problem, self.problem.design
-        edges = max(max(len(ph.hull) for ph in A.phases), max_edges(d.n_segments),
-                    self._edges.get(objective, 0))
-        walk = max(max(len(ph.steps) for ph in A.phases), _WALK_STEPS,
-                   self._walk.get(objective, 0))
-        self._edges[objective], self._walk[objective] = edges, walk
-        size = next((n for n in _PHASE_SIZES if n >= phases), pr.samples)
         top = min(math.pi / 2, d.limits.body_pitch[1])
         return bounds_nlp(d.n_segments, d.masses.electronics_segment, pr.gait.mirror, top,
                           pr.vary, pr.samples, pr.margin, pr.torque_fraction, pr.mass_budget,
-                          pr.per_kg, pr.kind == "design", objective, edges,
-                          min(size, pr.samples), walk)
+                          pr.per_kg, pr.kind == "design", objective)
 
-    def _phases(self, pt: _Point, objective: str) -> set[int]:
-        """The phases that can bind near ``pt``: the argmaxes of h0 and L_h and every phase
-        whose margin is within :data:`_PHASE_MARGIN` of the requirement (or of the
-        smallest, when the margin itself is maximized)."""
-        A, margins = pt.active, pt.report.stability.margin
-        floor = self.problem.margin if objective == "H_max" else margins.min()
-        near = set(np.flatnonzero(margins < floor + _PHASE_MARGIN).tolist())
-        return near | {A.h0_phase, A.hook[0]}
+    def _value(self, pt: _Point, objective: str) -> float:
+        return pt.objective if objective == "H_max" else pt.min_margin
 
-    def explore(self, start: _Point, objective: str):
-        """Best verified (point, solution) over the regions reached from ``start``.
+    def _ok(self, pt: _Point | None, objective: str) -> bool:
+        return pt is not None and (objective == "margin" or _feasible(self.problem, pt))
 
-        Best first: the most promising point is solved next, in its region and within a
-        trust radius that grows while solves succeed and shrinks where IPOPT finds no
-        feasible point. Each solve keeps the phases that can bind; a phase that then falls
-        short joins them. A stance foot may leave the gap tolerance on the way (the margin
-        drops where it does); where that leaves a phase short, the foot is pinned inside
-        the tolerance and the region solved again.
+    def run(self, start: _Point, objective: str):
+        """Best verified (point, solution) from ``start``: IPOPT, then repairs.
+
+        Where IPOPT's point falls short of the margin numerically, a stance foot has
+        crossed the gap tolerance on the way (the margin jumps there): it is pinned inside
+        the tolerance, a smooth constraint, and IPOPT solves again from the start. Where
+        that finds nothing new, bisection on the way finds the last feasible point and
+        IPOPT continues from it.
         """
-        problem = self.problem
-        span = problem.upper - problem.lower
-        heap: list = []
-        counter = itertools.count()
+        problem, nlp = self.problem, self.nlp(objective)
+        fixed = parameter_values(start.design, start.gait, self.fixed_names)
+        best, best_sol = (start, None) if self._ok(start, objective) else (None, None)
 
-        def push(pt, pins=frozenset(), extra=frozenset(), radius=_TRUST_RADIUS):
-            heapq.heappush(heap, (-self._value(pt, objective), next(counter), pt, pins, extra, radius))
+        def better(pt, than, by=1e-9):
+            return than is None or self._value(pt, objective) > self._value(than, objective) + by
 
-        push(start)
-        seen = set()
-        best: tuple[_Point, Solution] | None = None
-        while heap and self.regions < problem.max_regions:
-            _, _, pt, pins, extra, radius = heapq.heappop(heap)
-            if best is not None and self._value(pt, objective) < self._value(best[0], objective) - _AGREEMENT:
-                continue
-            try:
-                A = pt.active = pt.active or active_set(pt.design, pt.gait, samples=problem.samples)
-                phases = sorted(self._phases(pt, objective) | extra)
-                nlp = self.nlp(objective, A, len(phases))
-                p = nlp.pack(parameter_values(pt.design, pt.gait, self.fixed_names), A, phases, pins)
-            except (ValueError, RestPoseError):
-                continue
-            key = (A.key(), pins, tuple(phases), tuple(np.round(pt.x, 9)))
-            if key in seen:
-                continue
-            seen.add(key)
-            t0 = self._value(pt, objective)
-            while True:                            # the walk's rows are far from linear
-                lower = np.maximum(problem.lower, pt.x - radius * span)
-                upper = np.minimum(problem.upper, pt.x + radius * span)
-                sol = nlp.solve(pt.x, t0, p, lower, upper)
-                self.iterations += sol.iterations
-                if sol.success or radius <= _TRUST_MIN:
-                    break
-                radius *= 0.1
-            sol.phases, sol.nlp = phases, nlp
-            self.regions += 1
-            if not sol.success:
-                continue
-            found = _evaluate(problem, sol.x)
-            if found is None:
-                continue
-            value = self._value(found, objective)
-            feasible = objective == "margin" or _feasible(problem, found)
-            if feasible and value >= sol.t - _AGREEMENT and (
-                    best is None or value > self._value(best[0], objective) + 1e-12):
-                best = (found, sol)
-            if not feasible:
-                short = set(np.flatnonzero(found.report.stability.margin < problem.margin).tolist())
-                new_pins = self._pins(A, found) - pins
-                if short - set(phases) or new_pins:
-                    push(pt, pins | new_pins, extra | frozenset(short), radius)
-                back = self._backtrack(pt, found)
-                if back is not None:
-                    push(back, frozenset(), extra, radius)
-                continue
-            on_edge = np.any((np.abs(sol.x - lower) < 1e-9 * span) & (lower > problem.lower)
-                             | (np.abs(sol.x - upper) < 1e-9 * span) & (upper < problem.upper))
-            grown = min(_TRUST_RADIUS, 2 * radius) if on_edge else radius
-            push(found, frozenset(), extra, grown)          # the true active set there
-            for h in self._hops(nlp, sol, span):
-                if (objective == "margin" or _feasible(problem, h)) and \
-                        self._value(h, objective) >= value - _AGREEMENT:
-                    push(h, frozenset(), extra, radius)
-        return best
+        def solve(seed, pins, probe=False):
+            sol = nlp.solve(seed.x, self._value(seed, objective), nlp.parameters(fixed, pins),
+                            problem.lower, problem.upper, probe=probe)
+            self.solves += 1
+            self.iterations += sol.iterations
+            return sol, _evaluate(problem, sol.x)
 
-    def _backtrack(self, start: _Point, end: _Point, steps: int = 8) -> _Point | None:
-        """The farthest feasible point on the segment ``start -> end`` (bisection), where
-        the region's expressions stopped describing the robot; ``None`` if it gains nothing."""
-        lo, hi, best = 0.0, 1.0, None
-        for _ in range(steps):
+        seed, pins = start, frozenset()
+        for _ in range(1 + _REPAIRS):
+            sol, found = solve(seed, pins)
+            if self._ok(found, objective):
+                improved = better(found, best)
+                if best is None or not better(best, found, -1e-12):
+                    best, best_sol = found, sol
+                if not pins or not _pins_active(sol, nlp) or (not sol.success and not improved):
+                    break            # a KKT point of the exact bounds, or no progress on a jump
+                # a pinned foot holds the optimum back: look across its border
+                free, _ = solve(found, frozenset(), probe=True)
+                end = free.x
+            else:
+                new = self._pins(seed, found) - pins if found is not None else frozenset()
+                if new:
+                    pins |= new
+                    continue
+                end = sol.x
+            back, beyond = self._bisect(seed if not self._ok(found, objective) else found, end,
+                                        objective)
+            if back is None or not better(back, best):
+                break
+            best, best_sol, seed = back, sol, back
+            pins = self._pins(back, beyond) if beyond is not None else frozenset()
+        return (best, best_sol) if best is not None else None
+
+    def _bisect(self, start: _Point, end: np.ndarray, objective: str):
+        """(the farthest acceptable point on the segment from ``start`` to ``end``, the
+        nearest unacceptable point past it); either may be ``None``."""
+        lo, hi, best, past = 0.0, 1.0, None, None
+        for _ in range(_BISECTIONS):
             mid = 0.5 * (lo + hi)
-            pt = _evaluate(self.problem, start.x + mid * (end.x - start.x))
-            if pt is not None and _feasible(self.problem, pt):
+            pt = _evaluate(self.problem, start.x + mid * (end - start.x))
+            if self._ok(pt, objective) and self._value(pt, objective) >= self._value(start, objective):
                 lo, best = mid, pt
             else:
-                hi = mid
-        if best is None or best.objective <= start.objective + _AGREEMENT:
-            return None
-        return best
+                hi, past = mid, pt
+        return best, past
 
-    def _pins(self, A, found: _Point) -> frozenset:
-        """(phase, foot) pairs that counted as support in ``A`` but not at ``found``, in the
-        phases whose margin falls short there."""
+    def _pins(self, seed: _Point, found: _Point) -> frozenset:
+        """(phase, foot) pairs of stance feet within the gap tolerance at ``seed`` and
+        beyond it at ``found``, in the phases whose margin falls short at ``found``."""
         problem = self.problem
-        found.active = found.active or active_set(found.design, found.gait, samples=problem.samples)
-        margins = found.report.stability.margin
+        short = np.flatnonzero(found.report.stability.margin < problem.margin)
+        n_feet = 2 * problem.design.n_segments
+        before, after = _foot_state(seed), _foot_state(found)
         out = set()
-        for s in np.flatnonzero(margins < problem.margin):
-            before, after = A.phases[s], found.active.phases[s]
-            out |= {(int(s), m) for m in before.support
-                    if m in before.stance_feet and m not in before.facet and m not in after.support}
+        for s in short:
+            for m in range(n_feet):
+                if before[1][s, m] and before[0][s, m] <= _GAP and after[0][s, m] > _GAP:
+                    out.add((int(s), m))
         return frozenset(out)
 
-    def _hops(self, nlp: BoundsNLP, sol: Solution, span: np.ndarray) -> list[_Point]:
-        """Points just across the region borders that hold the optimum back."""
-        rows = []
-        for grp in nlp.groups:
-            if grp.validity:
-                lam = np.abs(sol.lam_g[grp.slice])
-                slack = np.abs(sol.g[grp.slice] - grp.lower)
-                rows += [(lam[i], grp.start + i)
-                         for i in np.flatnonzero((lam > _ACTIVE_MULTIPLIER) & (slack < _ACTIVE_SLACK))]
-        if not rows:
-            return []
-        J = nlp.jacobian(sol)
-        out = []
-        problem = self.problem
-        for _, row in sorted(rows, reverse=True)[:_MAX_HOPS]:
-            grad = J[row] * span
-            norm = np.linalg.norm(grad)
-            if norm == 0:
-                continue
-            step = -grad / norm * 1e-5 * span
-            pt = _evaluate(problem, np.clip(sol.x + step, problem.lower, problem.upper))
-            if pt is not None:
-                out.append(pt)
-        return out
 
-    @staticmethod
-    def _value(pt: _Point, objective: str) -> float:
-        return pt.objective if objective == "H_max" else pt.min_margin
+def _pins_active(sol: Solution, nlp: BoundsNLP) -> bool:
+    grp = next(g for g in nlp.groups if g.name == "pinned stance feet")
+    return bool(np.any(np.abs(sol.lam_g[grp.slice]) > _MULTIPLIER_TOL))
 
 
 def _active_constraints(sol: Solution, nlp: BoundsNLP, problem: Problem) -> list[ActiveConstraint]:
     """User constraints and variable bounds that bind at ``sol`` (multiplier > 0)."""
     out = []
-    K = nlp.K
     for grp in nlp.groups:
-        if grp.validity:
-            continue
-        lam = sol.lam_g[grp.slice]
-        g = sol.g[grp.slice]
+        lam, g = sol.lam_g[grp.slice], sol.g[grp.slice]
         for i in np.flatnonzero(np.abs(lam) > _MULTIPLIER_TOL):
             at_lower = np.isfinite(grp.lower) and (not np.isfinite(grp.upper)
                                                    or abs(g[i] - grp.lower) <= abs(g[i] - grp.upper))
-            detail = (f"phase {sol.phases[min(i // K, len(sol.phases) - 1)]} of {problem.samples}"
-                      if grp.name == "margin" else "")
+            detail = f"phase {i} of {problem.samples}" if grp.name == "margin" else ""
             out.append(ActiveConstraint(grp.name, detail, float(g[i]),
                                         float(grp.lower if at_lower else grp.upper),
                                         float(-lam[i]), grp.unit))
     for k, name in enumerate(problem.vary):
         lam = sol.lam_x[k]
-        at_bound = min(abs(sol.x[k] - problem.lower[k]), abs(sol.x[k] - problem.upper[k]))
-        if abs(lam) > _MULTIPLIER_TOL and at_bound <= 1e-7 * (problem.upper[k] - problem.lower[k]):
+        if abs(lam) > _MULTIPLIER_TOL:
             at_upper = lam > 0
             note = problem.bound_notes.get(name, ("", ""))[1 if at_upper else 0]
             out.append(ActiveConstraint(f"{name} {'<=' if at_upper else '>='}", note,
@@ -330,8 +251,8 @@ def solve_problem(problem: Problem) -> OptimizeResult:
             success=success, status=status, message=message,
             x=dict(zip(problem.vary, map(float, pt.x))), design=pt.design, gait=pt.gait,
             bounds=pt.report.bounds, objective=pt.objective, min_margin=pt.min_margin,
-            active=[] if sol is None else _active_constraints(sol, sol.nlp, problem),
-            iterations=search.iterations, regions=search.regions,
+            active=[] if sol is None else _active_constraints(sol, search.nlp("H_max"), problem),
+            iterations=search.iterations, solves=search.solves,
             time=time.perf_counter() - clock, **base)
 
     reason = _static_infeasibility(problem, start)
@@ -339,22 +260,28 @@ def solve_problem(problem: Problem) -> OptimizeResult:
         return finish(start, None, "infeasible", reason, False)
     seed = start
     if not _feasible(problem, start):
-        phase1 = search.explore(start, "margin")
-        if phase1 is None or phase1[0].min_margin < problem.margin - 1e-9:
-            best_margin = start.min_margin if phase1 is None else phase1[0].min_margin
-            pt = start if phase1 is None else phase1[0]
-            return finish(pt, None, "infeasible",
+        phase1 = search.run(start, "margin")
+        found = start if phase1 is None else phase1[0]
+        if found.min_margin < problem.margin - 1e-9:
+            return finish(found, None, "infeasible",
                           f"no {problem.kind} meets the stability margin >= "
-                          f"{100 * problem.margin:.2f} cm: the largest margin found over "
-                          f"{search.regions} region(s) is {100 * best_margin:.2f} cm", False)
-        seed = phase1[0]
-    best = search.explore(seed, "H_max")
+                          f"{100 * problem.margin:.2f} cm: the largest margin found is "
+                          f"{100 * found.min_margin:.2f} cm", False)
+        seed = found
+    best = search.run(seed, "H_max")
     if best is None:
         return finish(seed, None, "failed",
-                      f"IPOPT found no verified optimum in {search.regions} region(s)", False)
+                      f"IPOPT found no feasible point in {search.solves} solve(s)", False)
     pt, sol = best
-    return finish(pt, sol, "optimal",
-                  f"optimum verified against Pinocchio in {search.regions} region(s)", True)
+    on_border = sol is not None and not _agrees(pt, sol)
+    message = (f"verified against Pinocchio; {search.solves} IPOPT solve(s)"
+               + (", the optimum lies on a border where the stability margin jumps "
+                  "(found by bisection)" if on_border else ""))
+    return finish(pt, sol, "optimal", message, True)
+
+
+def _agrees(pt: _Point, sol: Solution) -> bool:
+    return abs(pt.objective - sol.t) <= _AGREEMENT * (1 + abs(pt.objective))
 
 
 def _static_infeasibility(problem: Problem, start: _Point) -> str:
