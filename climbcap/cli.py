@@ -87,10 +87,22 @@ def _cmd_bounds(args) -> int:
     from .bounds import analyze
     design, gait = _load(args.design)
     report = analyze(design, gait, mu=args.mu, samples=args.samples)
+    sens = None
+    if args.sensitivities:
+        from .optimize import sensitivities
+        sens = sensitivities(design if args.mu is None else design.replace(mu=args.mu), gait,
+                             samples=args.samples)
     if args.json:
-        print(json.dumps(_jsonable(report.as_dict()), indent=2))
+        data = report.as_dict()
+        if sens is not None:
+            data["sensitivities"] = sens.as_dict()
+        print(json.dumps(_jsonable(data), indent=2))
     else:
         print(_format_report(report))
+        if sens is not None:
+            from .optimize.cli import format_sensitivities
+            print()
+            print(format_sensitivities(sens))
     return 0
 
 
@@ -169,6 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mu", type=_mu, help="foot/ground friction coefficient (default: the design's)")
     p.add_argument("--samples", type=_samples, default=24,
                    help="gait phases sampled per cycle (default 24, every 15 deg)")
+    p.add_argument("--sensitivities", action="store_true",
+                   help="also dH_max/dp for every design and gait parameter (CasADi automatic "
+                        "differentiation), largest effect first")
     p.add_argument("--json", action="store_true", help="machine-readable output in SI units")
     p.set_defaults(func=_cmd_bounds)
 
@@ -193,6 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="output file (default: standard output)")
     p.set_defaults(func=_cmd_export_urdf)
 
+    from .optimize.cli import add_optimize_parser     # stdlib-only; CasADi loads when it runs
+    add_optimize_parser(sub)
     from controller.cli import add_replay_parser     # numpy-only; the work loads when it runs
     add_replay_parser(sub)
     from sim.cli import add_reproduce_parser, add_sim_parser    # stdlib-only; MuJoCo loads when it runs

@@ -18,7 +18,8 @@ class ActiveConstraint:
     """A constraint that holds with equality at the optimum.
 
     ``multiplier`` is the shadow price ``d objective / d bound`` (objective units per
-    constraint unit, e.g. m of H_max per m of required margin), from IPOPT's multipliers.
+    constraint unit, e.g. m of H_max per m of required margin: negative for a lower bound
+    that binds, positive for an upper one), from IPOPT's multipliers.
     """
 
     name: str

@@ -218,7 +218,7 @@ def _active_constraints(sol: Solution, nlp: BoundsNLP, problem: Problem) -> list
             detail = f"phase {i} of {problem.samples}" if grp.name == "margin" else ""
             out.append(ActiveConstraint(grp.name, detail, float(g[i]),
                                         float(grp.lower if at_lower else grp.upper),
-                                        float(-lam[i]), grp.unit))
+                                        float(lam[i]), grp.unit))
     for k, name in enumerate(problem.vary):
         lam = sol.lam_x[k]
         if abs(lam) > _MULTIPLIER_TOL:
@@ -227,7 +227,7 @@ def _active_constraints(sol: Solution, nlp: BoundsNLP, problem: Problem) -> list
             out.append(ActiveConstraint(f"{name} {'<=' if at_upper else '>='}", note,
                                         float(sol.x[k]),
                                         float(problem.upper[k] if at_upper else problem.lower[k]),
-                                        float(-lam), "rad" if name in GAIT_PARAMETERS else "SI"))
+                                        float(lam), "rad" if name in GAIT_PARAMETERS else "SI"))
     return out
 
 
