@@ -34,6 +34,9 @@ _AGREEMENT = 1e-7          # m: optimizer vs Pinocchio at the optimum
 _REPAIRS = 8
 """IPOPT restarts from the last feasible point on the way to an infeasible one."""
 _BISECTIONS = 12
+_PIN_FIRST = True
+"""Start with every stance foot the gap rule counts pinned inside the tolerance; pins
+whose border holds the optimum back are then released one region at a time."""
 _GAP = 0.05                # m: the stance-gap tolerance of the stability margin
 
 
@@ -148,7 +151,7 @@ class _Search:
             self.iterations += sol.iterations
             return sol, _evaluate(problem, sol.x)
 
-        seed, pins = start, frozenset()
+        seed, pins = start, (self._all_gap_feet(start) if _PIN_FIRST else frozenset())
         for _ in range(1 + _REPAIRS):
             sol, found = solve(seed, pins)
             if self._ok(found, objective):
@@ -173,6 +176,12 @@ class _Search:
             best, best_sol, seed = back, sol, back
             pins = self._pins(back, beyond) if beyond is not None else frozenset()
         return (best, best_sol) if best is not None else None
+
+    def _all_gap_feet(self, pt: _Point) -> frozenset:
+        """Every (phase, foot) the stance-gap rule counts at ``pt`` though not on the ground."""
+        heights, stance = _foot_state(pt)
+        return frozenset((int(s), int(m)) for s, m in zip(*np.nonzero(
+            stance & (heights <= _GAP) & (heights > 1e-6))))
 
     def _bisect(self, start: _Point, end: np.ndarray, objective: str):
         """(the farthest acceptable point on the segment from ``start`` to ``end``, the
