@@ -47,16 +47,17 @@ _assert_one_error_line = assert_one_error_line
 
 
 def _assert_usage_error(code: int, out: str, err: str, *needles: str) -> None:
-    """argparse: a usage line, then one ``climbcap ...: error: ...`` line."""
+    """argparse: the usage (wrapped onto indented lines when long), then one
+    ``climbcap ...: error: ...`` line."""
     assert code == 2
     assert out == ""
     lines = err.splitlines()
-    assert len(lines) == 2, err
     assert lines[0].startswith("usage: climbcap")
-    assert re.match(r"climbcap( \S+)*: error: ", lines[1]), err
+    assert all(line.startswith(" ") for line in lines[1:-1]), err
+    assert re.match(r"climbcap( \S+)*: error: ", lines[-1]), err
     assert "Traceback" not in err
     for needle in needles:
-        assert needle in lines[1], (needle, err)
+        assert needle in lines[-1], (needle, err)
 
 
 @pytest.fixture(scope="module")
@@ -249,7 +250,7 @@ def test_bad_flags(capsys, argv, needle):
     code, out, err = _run(capsys, "bounds", *argv)
     _assert_usage_error(code, out, err, needle)
     if needle.startswith("argument"):      # reported by the subcommand's parser
-        assert err.splitlines()[1].startswith("climbcap bounds: error: ")
+        assert err.splitlines()[-1].startswith("climbcap bounds: error: ")
 
 
 def test_missing_command(capsys):

@@ -76,8 +76,14 @@ def format_result(result) -> str:
     b = result.bounds
     lines = [f'{result.kind} optimization of "{result.design.name}": {result.status} '
              f"({result.message}; {result.iterations} IPOPT iterations, {result.time:.2f} s)",
-             f"  {result.objective_name}: {100 * result.H_max_start:.2f} cm -> {100 * result.H_max:.2f} cm"
+             f"  H_max: {100 * result.H_max_start:.2f} cm -> {100 * result.H_max:.2f} cm"
              + (f" (b1 {100 * b.b1:.2f} cm, H' {100 * b.H_prime:.2f} cm: {b.binding} binds)" if b else "")]
+    if result.objective_name != "H_max":
+        lines.append(f"  {result.objective_name}: {100 * result.objective:.2f} cm/kg "
+                     f"({result.design.total_mass:.3f} kg)")
+    if result.kind == "design":
+        lines.append(f"  segments: {result.design.n_segments}, total mass "
+                     f"{result.design.total_mass:.3f} kg")
     for name, value in result.x.items():
         lines.append(f"  {_label(name):32s} {_show(name, result.start[name])} -> {_show(name, value)}")
     lines.append(f"  smallest stability margin {100 * result.min_margin:.2f} cm "
