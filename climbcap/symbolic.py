@@ -15,7 +15,6 @@ parameter vector.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -25,7 +24,7 @@ from .design import RobotDesign
 from .gait import GaitParameters
 
 __all__ = ["DESIGN_PARAMETERS", "GAIT_PARAMETERS", "PARAMETERS", "parameter_values",
-           "with_parameters", "Chain", "chain_kinematics", "gait_angles", "LegBranch"]
+           "with_parameters", "Chain", "chain_kinematics"]
 
 DESIGN_PARAMETERS = (
     "body.segment_pitch", "body.length", "body.width", "body.height", "body.joint_height",
@@ -188,69 +187,3 @@ def chain_kinematics(p: dict, n_segments: int, electronics_segment: int, angles:
     up = sum((Rk[:, 2] for Rk in R[1:]), R[0][:, 2]) / N
     head_axis = R[1][:, 1]
     return Chain(soles, hooks, belly, com, head_axis, up, R, t, list(zip(segments, masses, centres)), hips)
-
-
-# ------------------------------------------------------------------ the gait
-@dataclass(frozen=True)
-class LegBranch:
-    """Which piece of eq. 1 a leg is on at one phase: ``wraps`` whole cycles taken off
-    its contact phase, and ``stance``. Found from numbers; fixed in the expressions."""
-
-    wraps: int
-    stance: bool
-
-
-def gait_angles(g: dict, n_segments: int, tau: float, branches, *, mirror: bool = False,
-                head_pitch: float | None = 0.0) -> dict:
-    """Joint angles of :class:`climbcap.gait.GaitTemplate` at phase ``tau`` (rad) as CasADi
-    expressions of the gait parameters ``g`` (names of :data:`GAIT_PARAMETERS`).
-
-    ``branches[k][side]`` (:class:`LegBranch`) fixes the piece of eq. 1 each leg is on;
-    ``head_pitch`` holds body pitch joint 1 (``None``: it follows the wave).
-    """
-    N = n_segments
-    xi, D = g["wave_number"], g["duty_factor"]
-    shift = 2 * math.pi * xi / N
-    sign = -1.0 if mirror else 1.0
-    yaw = [sign * g["body_amplitude"] * ca.cos(tau - shift * i) for i in range(N - 1)]
-    pitch = [g["vertical_amplitude"] * ca.cos(2 * tau - 2 * shift * i) for i in range(N - 1)]
-    if head_pitch is not None and N > 1:
-        pitch[0] = head_pitch
-    side_shift = (math.pi, 0.0) if mirror else (0.0, math.pi)
-    shoulder, lift = [], []
-    for k in range(N):
-        base = -(xi / N + 0.5) * math.pi - shift * k
-        row_s, row_l = [], []
-        for s in range(2):
-            b = branches[k][s]
-            phi = tau + base + side_shift[s] - 2 * math.pi * b.wraps
-            if b.stance:
-                row_s.append(g["leg_amplitude"] * ca.cos(phi / (2 * D)))
-                row_l.append(0)
-            else:
-                swing = (phi - 2 * math.pi * D) / (2 * math.pi * (1 - D))
-                row_s.append(-g["leg_amplitude"] * ca.cos(math.pi * swing))
-                row_l.append(g["lift_amplitude"] * ca.sin(math.pi * swing))
-        shoulder.append(row_s)
-        lift.append(row_l)
-    return {"yaw": yaw, "pitch": pitch, "shoulder": shoulder, "lift": lift, "antenna": 0}
-
-
-def leg_phases(gait: GaitParameters, n_segments: int, tau: float) -> np.ndarray:
-    """(N, 2) unwrapped contact phases ``tau_c - 2 pi xi (k-1)/N`` (+ pi on one side), rad,
-    before the ``mod 2 pi`` of eq. 1."""
-    N, xi = n_segments, gait.wave_number
-    shift = 2 * math.pi * xi / N
-    side_shift = (math.pi, 0.0) if gait.mirror else (0.0, math.pi)
-    base = -(xi / N + 0.5) * math.pi - shift * np.arange(N)
-    return tau + base[:, None] + np.array(side_shift)[None, :]
-
-
-def leg_branches(gait: GaitParameters, n_segments: int, tau: float) -> list:
-    """The :class:`LegBranch` of every leg at phase ``tau`` (as :class:`GaitTemplate` picks)."""
-    raw = leg_phases(gait, n_segments, tau)
-    wraps = np.floor(raw / (2 * math.pi)).astype(int)
-    phi = np.mod(raw, 2 * math.pi)
-    stance = phi < 2 * math.pi * gait.duty_factor
-    return [[LegBranch(int(wraps[k, s]), bool(stance[k, s])) for s in range(2)]
-            for k in range(n_segments)]

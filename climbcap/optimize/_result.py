@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from ..bounds import ClimbingBounds
 from ..design import RobotDesign
 from ..gait import GaitParameters
@@ -93,7 +91,3 @@ class OptimizeResult:
         return (f"OptimizeResult({self.kind}: {self.status}, H_max={self.H_max:.6g} m, {x}, "
                 f"binding={self.binding}, iterations={self.iterations}, solves={self.solves}, "
                 f"time={self.time:.3f} s)")
-
-
-def _finite(v: float) -> float:
-    return float(v) if np.isfinite(v) else float("nan")
