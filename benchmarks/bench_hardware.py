@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     from hardware.bus import ServoBus, wire_time
     from hardware.loop import LoopConfig, run_loop
     from hardware.plant import HardwarePlant
-    from hardware.testing import EXAMPLE_CONFIG, example_config
+    from hardware.testing import EXAMPLE_CONFIG
 
     text = EXAMPLE_CONFIG.read_text().replace("baudrate = 1000000", f"baudrate = {args.baud}", 1)
     tmp = Path(tempfile.mkdtemp()) / "robot.toml"

@@ -10,7 +10,6 @@ Every field is required unless the file names a preset to start from with
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from pathlib import Path
 from typing import Any

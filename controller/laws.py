@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 __all__ = ["CM_PER_DEG", "HeadController", "HeadCommand", "PitchDownController", "PitchDownCommand"]
 

@@ -8,9 +8,7 @@ import math
 
 import pytest
 
-from climbcap.design import (PAPER_ANTENNA_AMPLITUDE, AntennaGeometry, BodyGeometry,
-                             HeadGeometry, JointLimits, LegGeometry, MassDistribution,
-                             RobotDesign)
+from climbcap.design import PAPER_ANTENNA_AMPLITUDE, BodyGeometry, JointLimits, RobotDesign
 from climbcap.errors import DesignError
 from climbcap.gait import GaitParameters
 from climbcap.presets import preset

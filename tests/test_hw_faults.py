@@ -9,7 +9,6 @@ one fault and times how long until the emulator's last Torque Enable register we
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
