@@ -114,6 +114,7 @@ class _Search:
         self.fixed_names = tuple(n for n in PARAMETERS if n not in problem.vary)
         self.iterations = 0
         self.solves = 0
+        self.bisected = False      # the best point so far came from a bisection
 
     def nlp(self, objective: str) -> BoundsNLP:
         pr, d = self.problem, self.problem.design
@@ -157,7 +158,7 @@ class _Search:
             if self._ok(found, objective):
                 improved = better(found, best)
                 if best is None or not better(best, found, -1e-12):
-                    best, best_sol = found, sol
+                    best, best_sol, self.bisected = found, sol, False
                 if not pins or not _pins_active(sol, nlp) or (not sol.success and not improved):
                     break            # a KKT point of the exact bounds, or no progress on a jump
                 # a pinned foot holds the optimum back: look across its border
@@ -173,7 +174,7 @@ class _Search:
                                         objective)
             if back is None or not better(back, best):
                 break
-            best, best_sol, seed = back, sol, back
+            best, best_sol, seed, self.bisected = back, sol, back, True
             pins = self._pins(back, beyond) if beyond is not None else frozenset()
         return (best, best_sol) if best is not None else None
 
@@ -282,15 +283,11 @@ def solve_problem(problem: Problem) -> OptimizeResult:
         return finish(seed, None, "failed",
                       f"IPOPT found no feasible point in {search.solves} solve(s)", False)
     pt, sol = best
-    on_border = sol is not None and not _agrees(pt, sol)
+    on_border = search.bisected
     message = (f"verified against Pinocchio; {search.solves} IPOPT solve(s)"
                + (", the optimum lies on a border where the stability margin jumps "
                   "(found by bisection)" if on_border else ""))
     return finish(pt, sol, "optimal", message, True)
-
-
-def _agrees(pt: _Point, sol: Solution) -> bool:
-    return abs(pt.objective - sol.t) <= _AGREEMENT * (1 + abs(pt.objective))
 
 
 def _static_infeasibility(problem: Problem, start: _Point) -> str:
