@@ -73,6 +73,7 @@ class _Point:
     min_margin: float
     torque: float
     report: object
+    feet: tuple | None = None      # (stance-foot heights, stance flags), see _foot_state
 
 
 def _evaluate(problem: Problem, x: np.ndarray) -> _Point | None:
@@ -91,11 +92,12 @@ def _evaluate(problem: Problem, x: np.ndarray) -> _Point | None:
 def _foot_state(pt: _Point):
     """(S, 2N) stance-foot heights above the rest and stance flags at ``pt``, from the
     numbers (the stability margin's support set is built from them)."""
-    from ..bounds import _rest_cycle, model_for
-    robot = model_for(pt.design)
-    pose, _, rest = _rest_cycle(robot, pt.gait, len(pt.report.stability.phase), 0.0)
-    n = 2 * pt.design.n_segments
-    return rest.heights[:, :n], pose.stance.reshape(len(pose), -1)
+    if pt.feet is None:                    # computed once per point, when a pin needs it
+        from ..bounds import _rest_cycle, model_for
+        pose, _, rest = _rest_cycle(model_for(pt.design), pt.gait, len(pt.report.stability.phase), 0.0)
+        n = 2 * pt.design.n_segments
+        pt.feet = (rest.heights[:, :n], pose.stance.reshape(len(pose), -1))
+    return pt.feet
 
 
 def _feasible(problem: Problem, pt: _Point, slack: float = 1e-9) -> bool:

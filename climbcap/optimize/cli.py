@@ -118,13 +118,12 @@ def _cmd_optimize(args) -> int:
     from . import optimize_design, optimize_gait
     design, gait = _load(args.design)
     bounds = dict(args.bounds or [])
+    kwargs = {} if args.vary is None else {"vary": args.vary}
     if args.what == "gait":
-        kwargs = {} if args.vary is None else {"vary": args.vary}
         result = optimize_gait(design, gait, bounds=bounds, margin=args.margin,
                                paper_limit=not args.no_paper_limit,
                                torque_fraction=args.torque_fraction, **kwargs)
     else:
-        kwargs = {} if args.vary is None else {"vary": args.vary}
         result = optimize_design(design, gait, bounds=bounds, margin=args.margin,
                                  mass_budget=args.mass_budget, per_kg=args.per_kg,
                                  segments=args.segments,
