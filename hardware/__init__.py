@@ -7,7 +7,7 @@ plant (:mod:`hardware.plant`), the fixed-rate loop with its safety layer
 (:mod:`hardware.trial_log`), a protocol-level emulator (:mod:`hardware.emulator`) and the
 hardware-in-the-loop mode that backs it with the MuJoCo simulation (:mod:`hardware.hil`).
 
-Never imports pinocchio or casadi; mujoco only inside :mod:`hardware.hil`. The names
+Never imports pinocchio, casadi or mujoco; :mod:`hardware.hil` runs the simulation through :mod:`sim`. The names
 below load on first use, so ``import hardware.cli`` stays light.
 """
 

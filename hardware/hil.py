@@ -19,7 +19,9 @@ The scene is built as :func:`sim.trial.run_trial` builds it (same design, obstac
 start pose, seed, settling), so a HIL trial and ``run_trial`` of the same
 :class:`sim.trial.TrialConfig` can be compared: outcome, time to success, head path.
 
-This is the only module of :mod:`hardware` that imports MuJoCo (through :mod:`sim`).
+This is the only module of :mod:`hardware` that uses the simulation; it builds and steps
+it through :class:`sim.trial.TrialWorld`, the world :func:`sim.trial.run_trial` runs, and
+never imports MuJoCo itself.
 """
 
 from __future__ import annotations
@@ -43,53 +45,39 @@ class SimPhysics:
     lockstep = True
 
     def __init__(self, robot: RobotConfig, trial):
-        import mujoco
+        from sim.trial import TrialWorld
 
-        from sim.mjcf import compile_model, scene_spec
-        from sim.obstacles import settle
-        from sim.plant import SimPlant
-        from sim.trial import SETTLE_TIME, START_GAP, control_ticks
-
-        self._mj = mujoco
-        self.robot = robot
-        self.trial = trial
         design = trial.design
         if design.n_segments != robot.design.n_segments:
             raise ValueError(f"the robot configuration has {robot.design.n_segments} segments, "
                              f"the trial's design {design.n_segments}")
-        rng = np.random.default_rng(trial.seed)
-        reach = design.head.length + design.antenna.length
-        start_x = -(START_GAP + trial.start_offset + reach) if trial.obstacle is not None else 0.0
-        spec, info = scene_spec(design, trial.settings, obstacle=trial.obstacle, obstacle_x=0.0,
-                                start=(start_x, 0.0, None), yaw=trial.yaw, rng=rng)
-        self.model = model = compile_model(spec)
-        self.data = data = mujoco.MjData(model)
-        self.plant = SimPlant(model, data, design, trial.gait.period, rng=rng)
-        self.steps_per_tick, self.ticks = control_ticks(trial, model.opt.timestep)
-        self.far_x = None if info is None else info.far_x
-        self.top_height = None if info is None else info.top_height
-        if int(np.sum(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)) > 1:
-            settle(model, data, SETTLE_TIME)
-            data.time = 0.0
-        mujoco.mj_forward(model, data)
-        self.plant.sensors.read(data)       # compiles the sensor kernel now, not inside a bus reply
-        self._head_site = model.site("head_joint").id
-        self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
-        self._qvel = np.array([model.jnt_dofadr[model.joint(n).id] for n in self.plant.layout.names])
+        self.robot = robot
+        self.trial = trial
+        self.world = world = TrialWorld(trial)   # the scene, plant and protocol of run_trial
+        self.model, self.data, self.plant = world.model, world.data, world.plant
+        self.ticks, self.far_x = world.ticks, world.far_x
+        self.plant.sensors.read(self.data)  # compiles the sensor kernel now, not inside a bus reply
+        self._qvel = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in self.plant.layout.names])
         a = robot.arrays()
         self._dir, self._zero = a["direction"].astype(float), a["zero"].astype(float)
         self._ids = list(robot.ids)
         self._stall = np.array([j.model.stall_torque for j in robot.joints])
         self._electrodes = np.array(robot.board.electrodes)
         self._n_electrodes = robot.board.n_electrodes
-        self.times: list[float] = []
-        self.heads: list[np.ndarray] = []
-        self.centres: list[np.ndarray] = []
-        self.outcome: str | None = None
-        self.reason = ""
-        self.time_to_success: float | None = None
         self.steps = 0
         self.servos = None
+
+    @property
+    def outcome(self) -> str | None:
+        return self.world.outcome
+
+    @property
+    def reason(self) -> str:
+        return self.world.reason
+
+    @property
+    def time_to_success(self) -> float | None:
+        return self.world.time_to_success
 
     # ------------------------------------------------------------ emulator hooks
     def attach(self, emulator) -> None:
@@ -134,19 +122,9 @@ class SimPhysics:
 
     def step(self, goals: np.ndarray) -> None:
         """One control tick with the position servos' targets at ``goals`` (ticks)."""
-        d = self.data
-        d.ctrl[self.plant._ctrl] = self._dir * (goals - self._zero) / TICKS_PER_RAD
-        self._mj.mj_step(self.model, d, nstep=self.steps_per_tick)
+        self.data.ctrl[self.plant._ctrl] = self._dir * (goals - self._zero) / TICKS_PER_RAD
+        self.world.step()
         self.steps += 1
-        self.times.append(float(d.time))
-        self.heads.append(d.site_xpos[self._head_site].copy())
-        self.centres.append(d.xpos[self._segments].mean(axis=0))
-        from sim.trial import _diverged
-        reason = _diverged(self.model, d)
-        if reason:
-            self.outcome, self.reason = "diverged", reason
-        elif self.far_x is not None and self.heads[-1][0] > self.far_x:
-            self.outcome, self.time_to_success = "success", float(d.time)
 
     def present_ticks(self) -> np.ndarray:
         """Present Position of every joint's servo, ticks (what the registers hold)."""
@@ -156,24 +134,16 @@ class SimPhysics:
     # ------------------------------------------------------------ results
     def done(self) -> str:
         """A message once the simulated trial has an outcome (success, diverged)."""
-        return f"simulation: {self.outcome} at t = {self.times[-1]:.2f} s" if self.outcome else ""
+        w = self.world
+        return f"simulation: {w.outcome} at t = {w.times[-1]:.2f} s" if w.outcome else ""
 
     def series(self) -> dict:
-        return {"time": np.array(self.times), "head": np.array(self.heads).reshape(-1, 3),
-                "centre": np.array(self.centres).reshape(-1, 3)}
+        s = self.world.series()
+        return {"time": s.time, "head": s.head, "centre": s.centre}
 
     def final_outcome(self) -> str:
         """The outcome with :func:`sim.trial.run_trial`'s rules."""
-        if self.outcome is not None:
-            return self.outcome
-        if self.trial.obstacle is None:
-            return "walked"
-        if not self.times:
-            return "stuck"
-        s = self.series()
-        last = s["time"] >= s["time"][-1] - self.trial.gait.period
-        progress = s["centre"][last, 0].max() - s["centre"][last, 0].min()
-        return "stuck" if progress < 0.01 else "timeout"
+        return self.world.final_outcome()
 
 
 def sim_emulator(robot: RobotConfig, trial, **kwargs):

@@ -38,7 +38,7 @@ from .mjcf import SimSettings, compile_model, scene_spec
 from .obstacles import settle
 from .plant import SimPlant
 
-__all__ = ["TrialConfig", "TrialResult", "TimeSeries", "run_trial", "control_ticks", "make_controller", "CONTROLLERS"]
+__all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller", "CONTROLLERS"]
 
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
@@ -145,59 +145,99 @@ def _diverged(model, data) -> str:
     return ""
 
 
+class TrialWorld:
+    """The simulated world of one trial under the paper's protocol: the scene built from
+    the design, obstacle, start pose and seed (free obstacle pieces settled), the plant,
+    and per control tick the physics and the bookkeeping (series, success, divergence).
+    :func:`run_trial` drives it with a controller; the hardware-in-the-loop emulator
+    (:mod:`hardware.hil`) drives it with the servos' goal registers."""
+
+    def __init__(self, config: TrialConfig):
+        design = config.design
+        self.config = config
+        rng = np.random.default_rng(config.seed)
+        reach = design.head.length + design.antenna.length
+        start_x = -(START_GAP + config.start_offset + reach) if config.obstacle is not None else 0.0
+        spec, info = scene_spec(design, config.settings, obstacle=config.obstacle, obstacle_x=0.0,
+                                start=(start_x, 0.0, None), yaw=config.yaw, rng=rng)
+        self.model = model = compile_model(spec)
+        self.data = data = mujoco.MjData(model)
+        self.plant = SimPlant(model, data, design, config.gait.period, rng=rng)
+        self.steps_per_tick, self.ticks = control_ticks(config, model.opt.timestep)
+        self.far_x = None if info is None else info.far_x
+        self.top_height = None if info is None else info.top_height
+        self._head_site = model.site("head_joint").id
+        self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
+        self.times: list[float] = []
+        self.heads: list[np.ndarray] = []
+        self.centres: list[np.ndarray] = []
+        self.outcome: str | None = None
+        """``"success"`` or ``"diverged"`` once the trial has ended early, else None."""
+        self.reason = ""
+        self.time_to_success: float | None = None
+        if int(np.sum(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)) > 1:
+            settle(model, data, SETTLE_TIME)     # free obstacle pieces come to rest first
+            data.time = 0.0
+        mujoco.mj_forward(model, data)
+
+    def step(self) -> bool:
+        """One control tick of physics with the actuators' current targets; logs the
+        head and centre; True once the trial has ended (success or divergence)."""
+        model, data = self.model, self.data
+        mujoco.mj_step(model, data, nstep=self.steps_per_tick)
+        self.times.append(data.time)
+        self.heads.append(data.site_xpos[self._head_site].copy())
+        self.centres.append(data.xpos[self._segments].mean(axis=0))
+        reason = _diverged(model, data)
+        if reason:
+            self.outcome, self.reason = "diverged", reason
+        elif self.far_x is not None and self.heads[-1][0] > self.far_x:
+            self.outcome, self.time_to_success = "success", data.time
+        return self.outcome is not None
+
+    def series(self) -> TimeSeries:
+        return TimeSeries(np.array(self.times), np.array(self.heads).reshape(-1, 3),
+                          np.array(self.centres).reshape(-1, 3))
+
+    def final_outcome(self) -> str:
+        """The outcome: success or diverged if the trial ended early; else walked (flat
+        ground), stuck (the centre moved under 1 cm in the last gait cycle) or timeout."""
+        if self.outcome is not None:
+            return self.outcome
+        if self.config.obstacle is None:
+            return "walked"
+        if not self.times:
+            return "stuck"
+        series = self.series()
+        last_cycle = series.time >= series.time[-1] - self.config.gait.period
+        progress = series.centre[last_cycle, 0].max() - series.centre[last_cycle, 0].min()
+        return "stuck" if progress < 0.01 else "timeout"
+
+    def result(self, log) -> TrialResult:
+        """The :class:`TrialResult`, with the controller's decision ``log``."""
+        from climbcap import __version__
+        return TrialResult(config=self.config, outcome=self.final_outcome(),
+                           time_to_success=self.time_to_success, series=self.series(), log=log,
+                           far_x=self.far_x, top_height=self.top_height, reason=self.reason,
+                           versions={"climbcap": __version__, "mujoco": mujoco.__version__})
+
+
 def run_trial(config: TrialConfig, observer=None) -> TrialResult:
     """Run one trial (see module docs).
 
     ``observer(model, data)``, if given, is called once before the first control tick and
     after every tick (e.g. to render video frames); it must not change ``data``.
     """
-    from climbcap import __version__
-    design = config.design
-    rng = np.random.default_rng(config.seed)
-    reach = design.head.length + design.antenna.length
-    start_x = -(START_GAP + config.start_offset + reach) if config.obstacle is not None else 0.0
-    spec, info = scene_spec(design, config.settings, obstacle=config.obstacle, obstacle_x=0.0,
-                            start=(start_x, 0.0, None), yaw=config.yaw, rng=rng)
-    model = compile_model(spec)
-    data = mujoco.MjData(model)
-    plant = SimPlant(model, data, design, config.gait.period, rng=rng)
-    controller = make_controller(config.controller, design, config.gait)
-    steps_per_tick, ticks = control_ticks(config, model.opt.timestep)
-    head_site = model.site("head_joint").id
-    segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
-    times, heads, centres = [], [], []
-    outcome, reason, t_success = None, "", None
-    far_x = None if info is None else info.far_x
-    if int(np.sum(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)) > 1:
-        settle(model, data, SETTLE_TIME)     # free obstacle pieces come to rest first
-        data.time = 0.0
-    mujoco.mj_forward(model, data)
+    world = TrialWorld(config)
+    plant = world.plant
+    controller = make_controller(config.controller, config.design, config.gait)
     if observer is not None:
-        observer(model, data)
-    for _ in range(ticks):
-        frame = plant.read()
-        plant.write(controller.update(frame))
-        mujoco.mj_step(model, data, nstep=steps_per_tick)
-        times.append(data.time)
-        heads.append(data.site_xpos[head_site].copy())
-        centres.append(data.xpos[segments].mean(axis=0))
+        observer(world.model, world.data)
+    for _ in range(world.ticks):
+        plant.write(controller.update(plant.read()))
+        ended = world.step()
         if observer is not None:
-            observer(model, data)
-        reason = _diverged(model, data)
-        if reason:
-            outcome = "diverged"
+            observer(world.model, world.data)
+        if ended:
             break
-        if far_x is not None and heads[-1][0] > far_x:
-            outcome, t_success = "success", data.time
-            break
-    series = TimeSeries(np.array(times), np.array(heads), np.array(centres))
-    if outcome is None:
-        if config.obstacle is None:
-            outcome = "walked"
-        else:
-            last_cycle = series.time >= series.time[-1] - config.gait.period
-            progress = series.centre[last_cycle, 0].max() - series.centre[last_cycle, 0].min()
-            outcome = "stuck" if progress < 0.01 else "timeout"
-    return TrialResult(config=config, outcome=outcome, time_to_success=t_success, series=series,
-                       log=controller.log, far_x=far_x, top_height=None if info is None else info.top_height,
-                       reason=reason, versions={"climbcap": __version__, "mujoco": mujoco.__version__})
+    return world.result(controller.log)
