@@ -10,7 +10,7 @@ distance to the nearest edge of the support hull (a pair of supports is a hull e
 when every other support lies on its left), and h0, L_h are maxima over the sampled
 phases. ``if_else`` and ``fmin``/``fmax`` select the branches, so the function equals the
 numerics everywhere and its derivatives are exact on every smooth piece.
-``tests/test_optimize_exact.py`` checks it against the Pinocchio numbers (1e-9).
+``tests/test_optimize.py`` checks it against the Pinocchio numbers (1e-9).
 """
 
 from __future__ import annotations
@@ -28,7 +28,9 @@ GRAVITY = 9.81
 CONTACT_TOLERANCE = 1e-6
 """m: a support this close to the ground is a contact (as :func:`climbcap.bounds.analyze`)."""
 STANCE_GAP_TOLERANCE = 0.05
-"""m: a stance foot at most this far above the ground still supports (the same)."""
+"""m: a stance foot at most this far above the ground still supports (the default
+``stance_gap_tolerance`` of :func:`climbcap.bounds.analyze`, which the optimizer's
+verification calls)."""
 WALK_STEPS = 3
 """Tips about an edge replayed after the first two contacts (the numerics allow 16; a
 walk that has not ended by then is flagged in the ``settled`` output)."""

@@ -2,12 +2,13 @@
 
 The bounds function (:mod:`._exact`) equals the numerics everywhere, but it is only
 piecewise smooth: the stability margin jumps where the rest changes its contact triangle
-or a stance foot crosses the gap tolerance. IPOPT, given exact derivatives of the piece it
-stands on, usually ends on the best border; every result is recomputed with
-:func:`climbcap.bounds.analyze`, and where IPOPT's point is not feasible there, bisection
-on the way from the start finds the last feasible point and IPOPT starts again from it.
-A start that violates the margin first maximizes the margin the same way: if no gait
-found meets it, the result is ``infeasible`` and says how close it came.
+or a stance foot crosses the gap tolerance. Stance feet the gap rule counts are pinned
+inside the tolerance (a smooth constraint), so IPOPT, given exact derivatives of the
+piece it stands on, ends on the border of the jump; where a pin holds the optimum back,
+a short probe and bisection cross its border and IPOPT starts again there. Every result
+is recomputed with :func:`climbcap.bounds.analyze`. A start that violates the margin
+first maximizes the margin the same way: if no point found meets it, the result is
+``infeasible`` and says how close it came.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ _BISECTIONS = 12
 _PIN_FIRST = True
 """Start with every stance foot the gap rule counts pinned inside the tolerance; pins
 whose border holds the optimum back are then released one region at a time."""
-_GAP = 0.05                # m: the stance-gap tolerance of the stability margin
+from ._exact import STANCE_GAP_TOLERANCE as _GAP  # noqa: E402  (m, as analyze's default)
 
 
 class OptimizationError(ClimbcapError, ValueError):
