@@ -25,6 +25,7 @@ from ..design import RobotDesign
 from ..errors import ClimbcapError, RestPoseError
 from ..gait import GaitParameters
 from ..symbolic import GAIT_PARAMETERS, PARAMETERS, parameter_values, with_parameters
+from ._exact import STANCE_GAP_TOLERANCE as _GAP
 from ._nlp import BoundsNLP, Solution, bounds_nlp
 from ._result import ActiveConstraint, OptimizeResult
 
@@ -38,7 +39,6 @@ _BISECTIONS = 12
 _PIN_FIRST = True
 """Start with every stance foot the gap rule counts pinned inside the tolerance; pins
 whose border holds the optimum back are then released one region at a time."""
-from ._exact import STANCE_GAP_TOLERANCE as _GAP  # noqa: E402  (m, as analyze's default)
 
 
 class OptimizationError(ClimbcapError, ValueError):
