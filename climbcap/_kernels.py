@@ -71,10 +71,7 @@ def _tip(P, C, R, t, pivot, dx, dy, tol):
 
 
 @njit(cache=True)
-def _settle_one(P, C, R, t, tol, max_iterations, trace):
-    """Settle one shape; ``trace`` (max_iterations + 1, 3) records the walk: row 0 the
-    lowest support and the second contact, then per tip about an edge its two ends and
-    the support that touched (rows left -1 are unused)."""
+def _settle_one(P, C, R, t, tol, max_iterations):
     i1 = 0
     for i in range(P.shape[0]):
         if P[i, 2] < P[i1, 2]:
@@ -83,12 +80,10 @@ def _settle_one(P, C, R, t, tol, max_iterations, trace):
     norm = math.hypot(dx, dy)
     if norm <= tol:
         return OK                            # balanced on a single support
-    trace[0, 0] = i1
     i2 = _tip(P, C, R, t, i1, dx / norm, dy / norm, tol)
     if i2 < 0:
         return FELL
-    trace[0, 1] = i2
-    for it in range(max_iterations):
+    for _ in range(max_iterations):
         ex, ey = P[i2, 0] - P[i1, 0], P[i2, 1] - P[i1, 1]
         norm = math.hypot(ex, ey)
         if norm > tol:
@@ -104,7 +99,6 @@ def _settle_one(P, C, R, t, tol, max_iterations, trace):
         i3 = _tip(P, C, R, t, i1, wx / norm, wy / norm, tol)
         if i3 < 0:
             return FELL
-        trace[it + 1, 0], trace[it + 1, 1], trace[it + 1, 2] = i1, i2, i3
         # barycentric coordinates of the CoM in triangle (i1, i2, i3)
         v0x, v0y = P[i2, 0] - P[i1, 0], P[i2, 1] - P[i1, 1]
         v1x, v1y = P[i3, 0] - P[i1, 0], P[i3, 1] - P[i1, 1]
@@ -126,13 +120,12 @@ def _settle_one(P, C, R, t, tol, max_iterations, trace):
 
 
 @njit(cache=True)
-def settle(P, C, R, t, tol, max_iterations, trace):
-    """Settle every sample in place (see :mod:`climbcap.rest`); status (S,) per sample;
-    ``trace`` (S, max_iterations + 1, 3), filled with -1, records each walk."""
+def settle(P, C, R, t, tol, max_iterations):
+    """Settle every sample in place (see :mod:`climbcap.rest`); status (S,) per sample."""
     S = P.shape[0]
     status = np.empty(S, np.int64)
     for s in range(S):
-        status[s] = _settle_one(P[s], C[s], R[s], t[s], tol[s], max_iterations, trace[s])
+        status[s] = _settle_one(P[s], C[s], R[s], t[s], tol[s], max_iterations)
         if status[s] == OK and C[s, 2] < -tol[s]:
             status[s] = FELL                 # the centre of mass went through the ground
     return status

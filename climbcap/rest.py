@@ -41,9 +41,6 @@ class RestPose:
     translation: np.ndarray   # (S, 3)
     heights: np.ndarray       # (S, n) support heights above ground after resting, m
     com: np.ndarray           # (S, 3) centre of mass in world, m
-    walk: np.ndarray | None = None
-    """(S, W, 3) support indices of each walk: row 0 the lowest support and the second
-    contact, then per tip about an edge its ends and the support that touched (-1: unused)."""
 
     def transform(self, points: np.ndarray) -> np.ndarray:
         """World coordinates of body points ``(S, n, 3)`` or ``(S, 3)``."""
@@ -141,10 +138,9 @@ def rest_on_ground(points: np.ndarray, com: np.ndarray, up: np.ndarray, *,
     P[:, :, 2] -= lowest[:, None]
     C[:, 2] -= lowest
     t[:, 2] = -lowest
-    walk = np.full((S, max_iterations + 1, 3), -1, np.int64)
-    status = _kernels.settle(P, C, R, t, tol, max_iterations, walk)
+    status = _kernels.settle(P, C, R, t, tol, max_iterations)
     if np.any(status != _kernels.OK):
         bad = np.flatnonzero(status != _kernels.OK)
         raise RestPoseError(f"no resting facet holds the centre of mass for sample(s) "
                             f"{bad.tolist()}: the robot would fall over")
-    return RestPose(R, t, P[:, :, 2].copy(), C, walk)
+    return RestPose(R, t, P[:, :, 2].copy(), C)
