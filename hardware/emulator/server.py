@@ -109,20 +109,20 @@ class Emulator:
         """Pull the servo bus adapter out: close both sides of its pty."""
         with self._lock:
             self.unplugged = True
-            for name in ("_bus_m", "_bus_s"):
-                fd = getattr(self, name)
-                if fd is not None:
-                    os.close(fd)
-                    setattr(self, name, None)
+            self._close("_bus_m", "_bus_s")
 
     def unplug_board(self) -> None:
+        """Pull the sensor board out: close both sides of its pty."""
         with self._lock:
             self.board_unplugged = True
-            for name in ("_board_m", "_board_s"):
-                fd = getattr(self, name)
-                if fd is not None:
-                    os.close(fd)
-                    setattr(self, name, None)
+            self._close("_board_m", "_board_s")
+
+    def _close(self, *names: str) -> None:
+        for name in names:
+            fd = getattr(self, name)
+            if fd is not None:
+                os.close(fd)
+                setattr(self, name, None)
 
     # ------------------------------------------------------------ queries
     @property
