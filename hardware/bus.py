@@ -58,6 +58,11 @@ READ_LENGTH = 10
 _RX_TIMEOUT, _RX_CORRUPT = -3001, -3002        # dynamixel_sdk.COMM_RX_TIMEOUT / COMM_RX_CORRUPT
 
 
+_DRAIN_S = 0.005
+"""s: waited before a retried single-servo transaction, beyond twice the latency timer,
+for a late reply to the failed try to arrive and be dropped."""
+
+
 def wire_time(nbytes: int, baudrate: int) -> float:
     """Seconds ``nbytes`` take on a UART at ``baudrate`` (8N1: 10 bits per byte)."""
     return nbytes * 10.0 / baudrate
@@ -237,7 +242,14 @@ class ServoBus:
     def _retry(self, fn, *args):
         """An SDK transaction, tried up to :attr:`attempts` times while the reply times out
         or is corrupt (a noisy cable, a busy host); other results return at once."""
-        for _ in range(self.attempts):
+        for attempt in range(self.attempts):
+            if attempt:
+                # The failed try's reply may still be on its way. The SDK clears the input
+                # before it sends, but a reply that lands after that would answer the retry:
+                # a write's status read as a READ's data (same ID, the SDK checks no
+                # length). Wait out a late reply, then drop it.
+                time.sleep(_DRAIN_S + 2e-3 * self.config.bus.latency_timer_ms)
+                self._call(self.port.clearPort)
             out = self._call(fn, *args)
             result = out[1] if isinstance(out, tuple) and len(out) == 3 else out[0]
             if result not in (_RX_TIMEOUT, _RX_CORRUPT):
