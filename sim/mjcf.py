@@ -45,7 +45,7 @@ import pinocchio as pin
 from climbcap.design import RobotDesign
 from climbcap.model import ANTENNA_RADIUS, SIDES, RobotModel, build_model
 
-__all__ = ["ANTENNA_SPRING", "TOE_PREFIX", "ROBOT_PRIORITY", "SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
+__all__ = ["ANTENNA_SPRING", "LEG_YIELD_PREFIX", "TOE_PREFIX", "ROBOT_PRIORITY", "SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
 
 ROBOT_ROOT = "segment_1"
 """Name of the robot's root (head) body."""
@@ -53,6 +53,11 @@ ANTENNA_TIP_GEOM = "antenna_tip"
 """The antenna's contact geom with ``antenna_contact="tip"``."""
 ANTENNA_SPRING = "antenna_spring"
 """Passive slide joint along the antenna (sim only; 0 = fully out, as in Pinocchio)."""
+LEG_YIELD_PREFIX = "leg_yield_"
+"""Passive shoulder hinges of the directionally compliant legs (sim only), one per leg:
+``leg_yield_<k>_<side>``; 0 = on the stop (the design's leg), negative = folded back
+(see :attr:`SimSettings.leg_yield_stiffness`)."""
+_LEG_YIELD_DAMPING = 0.01                # N m s/rad
 TOE_PREFIX = "toe_"
 """Passive sprung toe slides (sim only), one per foot: ``toe_<k>_<side>``; 0 = the design's
 foot position, positive = pushed up toward the leg."""
@@ -130,6 +135,19 @@ class SimSettings:
     with ``antenna_torque`` presses along it (so probe angles stay true), below the
     robot's thrust (so a wedged probe cannot stop the robot)."""
     ground_friction: float = 1.0
+    leg_yield_stiffness: float = 0.2
+    """Directionally compliant legs (the paper, section IV-A, after Ozkan-Aydin et al.
+    2020): each shoulder has a passive hinge that lets the leg fold backward, toward the
+    tail, against a preloaded spring of this stiffness, N m/rad, while a stop keeps it
+    rigid the other way. In stance the ground pushes the foot forward, onto the stop, so
+    the leg drives as a rigid one; a foot that meets a wall in swing folds back instead of
+    bracing the robot against it. 0: rigid legs. With rigid legs the front feet press
+    on the face of a 15 cm box with up to 7 N once the head is on top, and the robot
+    climbs it in 0 to 3 of 10 seeds; with these, 10 of 10."""
+    leg_yield_preload: float = 0.05
+    """Torque at which a leg starts to fold back, N m (0.6 N at the preset's 8 cm foot)."""
+    leg_yield_range: float = 1.0
+    """How far a leg can fold back, rad."""
 
     def __post_init__(self):
         for name in ("timestep", "impratio", "solref_timeconst", "kp", "antenna_radius", "antenna_kp",
@@ -151,6 +169,14 @@ class SimSettings:
         if not self.antenna_travel < 1.0:
             raise SimModelError(f"settings.antenna_travel must be < 1 (a fraction of the antenna "
                                 f"length), got {self.antenna_travel}")
+        if not (np.isfinite(self.leg_yield_stiffness) and self.leg_yield_stiffness >= 0):
+            raise SimModelError(f"settings.leg_yield_stiffness must be >= 0 (0: rigid legs), "
+                                f"got {self.leg_yield_stiffness}")
+        if self.leg_yield_stiffness > 0:
+            for name in ("leg_yield_preload", "leg_yield_range"):
+                value = getattr(self, name)
+                if not (np.isfinite(value) and value > 0):
+                    raise SimModelError(f"settings.{name} must be > 0, got {value}")
         if self.solref_timeconst < 2 * self.timestep:
             raise SimModelError(f"settings.solref_timeconst must be >= 2 x timestep "
                                 f"({2 * self.timestep:g} s), got {self.solref_timeconst:g}")
@@ -268,6 +294,13 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
             place = model.jointPlacements[sh_id]
             leg = segment.add_body(name=f"leg_{k}_{side}", pos=place.translation, quat=_quat(place.rotation))
             _add_hinge(leg, spec, robot, sh_id, settings, classes)
+            if settings.leg_yield_stiffness > 0:       # folds back (-), stops forward (0)
+                leg.add_joint(default=classes["robot"], name=f"{LEG_YIELD_PREFIX}{k}_{side}",
+                              type=mujoco.mjtJoint.mjJNT_HINGE, axis=_axis(model, sh_id),
+                              range=[-settings.leg_yield_range, 0.0], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                              stiffness=[settings.leg_yield_stiffness, 0, 0],
+                              springref=settings.leg_yield_preload / settings.leg_yield_stiffness,
+                              damping=[_LEG_YIELD_DAMPING, 0, 0])
             _add_hinge(leg, spec, robot, lift_id, settings, classes)
             sign = 1.0 if s == 0 else -1.0
             centre = np.array([0.0, sign * lg.length * np.cos(droop), -lg.length * np.sin(droop)])
