@@ -101,10 +101,8 @@ def test_hil_log_replays_and_stores(short, tmp_path, capsys):
     assert code == 0, err
 
 
-FULL = TrialConfig(preset("paper"), parse_obstacle("box:0.15"), cycles=14, start_offset=-0.003)
-"""The 15 cm box, 14 cycles. The feedback climb of this box is sensitive to millimetres
-(docs/hardware.md, "HIL"): with the start 3 mm closer, the direct simulation and the
-simulation at servo resolution both climb it."""
+FULL = TrialConfig(preset("paper"), parse_obstacle("box:0.15"), cycles=14)
+"""The 15 cm box, 14 cycles, the paper's protocol (antenna tip 5 cm before the face)."""
 
 
 def test_full_hil_climb_of_a_15_cm_box(config):

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from climbcap.model import build_model
-from sim.mjcf import ROBOT_ROOT, SimModelError, SimSettings, compile_model, robot_spec, scene_spec
+from sim.mjcf import LEG_YIELD_PREFIX, ROBOT_ROOT, SimModelError, SimSettings, compile_model, robot_spec, scene_spec
 from strategies import designs
 
 
@@ -88,7 +88,36 @@ def test_robot_stands_on_its_feet(paper):
     assert touching == feet
 
 
+def _push_foot(design, force_x: float, settings=SimSettings()) -> float:
+    """Angle of the head's left leg-yield hinge (rad) after its foot is pushed along x
+    with ``force_x`` N for 0.5 s, servos holding zero, no gravity."""
+    model = robot_spec(design, settings).compile()
+    model.opt.gravity[:] = 0.0
+    data = mujoco.MjData(model)
+    toe = model.body("toe_1_left").id
+    for _ in range(int(0.5 / model.opt.timestep)):
+        data.xfrc_applied[toe, 0] = force_x
+        mujoco.mj_step(model, data)
+    return float(data.qpos[model.jnt_qposadr[model.joint(f"{LEG_YIELD_PREFIX}1_left").id]])
+
+
+def test_legs_fold_back_and_are_rigid_forward(paper):
+    """Directionally compliant legs: a foot pushed back (as by a wall met in swing) folds
+    the leg back once the push exceeds the preload; pushed forward (as by the ground in
+    stance) the leg stays on its stop; rigid legs have no such hinge."""
+    folds = [_push_foot(paper, -f) for f in (2.0, 3.0, 5.0)]
+    assert folds[0] < -0.1 and folds[0] > folds[1] > folds[2]      # harder push, further back
+    assert abs(_push_foot(paper, -0.6)) < 0.01      # below the preload (0.05 N m): no fold
+    assert abs(_push_foot(paper, +5.0)) < 0.01      # forward: on the stop
+    rigid = robot_spec(paper, SimSettings(leg_yield_stiffness=0.0)).compile()
+    assert not any(rigid.joint(j).name.startswith(LEG_YIELD_PREFIX) for j in range(rigid.njnt))
+
+
 def test_settings_are_validated():
+    with pytest.raises(SimModelError, match="settings.leg_yield_stiffness must be >= 0"):
+        SimSettings(leg_yield_stiffness=float("nan"))
+    with pytest.raises(SimModelError, match="settings.leg_yield_preload must be > 0"):
+        SimSettings(leg_yield_preload=0.0)
     with pytest.raises(SimModelError, match="solref_timeconst must be >= 2 x timestep"):
         SimSettings(timestep=0.01, solref_timeconst=0.01)
     with pytest.raises(SimModelError, match="settings.kp"):
