@@ -73,6 +73,11 @@ def test_logistic_fit_matches_the_empirical_rates_of_two_heights():
     ([0.1, 0.15, 0.15, 0.2], [1, 1, 0, 0], "separated", "slope is unbounded"),
     ([0.1, 0.2], [0, 1], "increasing", "rises with height"),
     ([0.1, 0.1, 0.2, 0.2, 0.2], [1, 0, 1, 1, 0], "increasing", "does not fall"),
+    # two scattered successes in 52 trials (a limit-check group): nearly flat, H50 far away
+    (np.repeat(np.linspace(0.10, 0.40, 13), 4), np.isin(np.arange(52), [20, 28]), "outside",
+     "below 50 % at every tested height (10.0 cm to 40.0 cm): H50 is below 10.0 cm"),
+    ([0.1] * 4 + [0.2] * 4 + [0.3] * 4, [1, 0, 0, 0] + [1, 0, 0, 0] + [0] * 4, "outside",
+     "the fit extrapolates to"),
 ])
 def test_degenerate_fits_say_why(h, y, status, words):
     fit = fit_logistic(h, y)

@@ -59,7 +59,8 @@ class LogisticFit:
     ``status``: ``"ok"``; or, degenerate (``h50`` None): ``"no-data"``, ``"one-height"``,
     ``"all-success"``, ``"all-failure"``, ``"separated"`` (every success below every
     failure: H50 lies in ``bracket``, the slope is unbounded), ``"increasing"`` (success
-    rises with height). ``message`` says it in words. ``h50_se``: the standard error of
+    rises with height), ``"outside"`` (the fitted H50 lies outside the tested heights, in
+    ``bracket``: the curve never crosses 50 % where it was measured). ``message`` says it in words. ``h50_se``: the standard error of
     H50 (delta method on the observed information), m.
     """
 
@@ -147,6 +148,15 @@ def fit_logistic(heights, successes) -> LogisticFit:
                            "does not fall with height", n=n)
     h50 = mean - a / b * std
     scale = -std / b
+    if not lo <= h50 <= hi:                 # a fit that never crosses 50 % where it was tested
+        below = h50 < lo
+        edge = lo if below else hi
+        guess = (f" (the fit extrapolates to {_cm(h50)})" if abs(h50 - edge) <= hi - lo
+                 else " (the fitted curve is nearly flat)")
+        return LogisticFit("outside", f"degenerate logistic fit: the fitted success probability is "
+                           f"{'below' if below else 'above'} 50 % at every tested height ({_cm(lo)} to "
+                           f"{_cm(hi)}): H50 is {'below' if below else 'above'} {_cm(edge)}{guess}",
+                           bracket=(-math.inf, lo) if below else (hi, math.inf), n=n)
     p = expit(a + b * x)
     w = p * (1 - p)
     info = np.array([[w.sum(), (w * x).sum()], [(w * x).sum(), (w * x * x).sum()]])
