@@ -20,7 +20,7 @@ import time
 import mujoco
 
 from climbcap.presets import preset
-from sim.mjcf import scene_spec
+from sim.mjcf import SimSettings, scene_spec
 from sim.plant import SimPlant
 from sim.trial import TrialConfig, make_controller
 
@@ -55,9 +55,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cycles", type=float, default=14.0)
     parser.add_argument("--repeat", type=int, default=5, help="interleaved runs; medians are reported")
+    parser.add_argument("--rigid-legs", action="store_true",
+                        help="without the directionally compliant legs (SimSettings.leg_yield_stiffness = 0)")
     args = parser.parse_args()
     design = preset("paper")
-    config = TrialConfig(design, None, controller="feedback", cycles=args.cycles)
+    settings = SimSettings(leg_yield_stiffness=0.0) if args.rigid_legs else SimSettings()
+    config = TrialConfig(design, None, controller="feedback", cycles=args.cycles, settings=settings)
     spec, _ = scene_spec(design, config.settings)
     model = spec.compile()
     per_tick = int(round(1.0 / (config.control_rate * model.opt.timestep)))
