@@ -88,16 +88,14 @@ def test_robot_stands_on_its_feet(paper):
     assert touching == feet
 
 
-def _push_foot(design, force_x: float, settings=SimSettings()) -> float:
+def _push_foot(design, force_x: float) -> float:
     """Angle of the head's left leg-yield hinge (rad) after its foot is pushed along x
     with ``force_x`` N for 0.5 s, servos holding zero, no gravity."""
-    model = robot_spec(design, settings).compile()
+    model = robot_spec(design).compile()
     model.opt.gravity[:] = 0.0
     data = mujoco.MjData(model)
-    toe = model.body("toe_1_left").id
-    for _ in range(int(0.5 / model.opt.timestep)):
-        data.xfrc_applied[toe, 0] = force_x
-        mujoco.mj_step(model, data)
+    data.xfrc_applied[model.body("toe_1_left").id, 0] = force_x
+    mujoco.mj_step(model, data, nstep=int(0.5 / model.opt.timestep))
     return float(data.qpos[model.jnt_qposadr[model.joint(f"{LEG_YIELD_PREFIX}1_left").id]])
 
 

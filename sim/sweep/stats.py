@@ -60,8 +60,9 @@ class LogisticFit:
     ``"all-success"``, ``"all-failure"``, ``"separated"`` (every success below every
     failure: H50 lies in ``bracket``, the slope is unbounded), ``"increasing"`` (success
     rises with height), ``"outside"`` (the fitted H50 lies outside the tested heights, in
-    ``bracket``: the curve never crosses 50 % where it was measured). ``message`` says it in words. ``h50_se``: the standard error of
-    H50 (delta method on the observed information), m.
+    ``bracket``: the curve never crosses 50 % where it was measured). ``message`` says it
+    in words. ``h50_se``: the standard error of H50 (delta method on the observed
+    information), m.
     """
 
     status: str
