@@ -162,16 +162,13 @@ class SimSettings:
             raise SimModelError(f"settings.antenna_contact must be 'tip' or 'shaft', got {self.antenna_contact!r}")
         if not 0.0 < self.toe_mass_fraction < 1.0:
             raise SimModelError(f"settings.toe_mass_fraction must be in (0, 1), got {self.toe_mass_fraction}")
-        for name in ("kv", "armature", "damping", "toe_damping"):
+        for name in ("kv", "armature", "damping", "toe_damping", "leg_yield_stiffness"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise SimModelError(f"settings.{name} must be >= 0, got {value}")
         if not self.antenna_travel < 1.0:
             raise SimModelError(f"settings.antenna_travel must be < 1 (a fraction of the antenna "
                                 f"length), got {self.antenna_travel}")
-        if not (np.isfinite(self.leg_yield_stiffness) and self.leg_yield_stiffness >= 0):
-            raise SimModelError(f"settings.leg_yield_stiffness must be >= 0 (0: rigid legs), "
-                                f"got {self.leg_yield_stiffness}")
         if self.leg_yield_stiffness > 0:
             for name in ("leg_yield_preload", "leg_yield_range"):
                 value = getattr(self, name)
