@@ -1,0 +1,143 @@
+"""Why the simulated robot climbs 15 cm but not 20 cm: the head law's ceiling, as a plot.
+
+The paper's head law raises the head by theta = K_p1 (Z_max + a) (2 deg per cm). With a
+true estimate of the top edge, Z_max = H - a, that is theta = K_p1 H whatever a is. The
+head box's leading corner (its front-bottom corner once the head is pitched up) then
+stands at ``a + corner(theta)`` above the ground when segment 2 is level and the head
+joint at a. Left: that height against the obstacle height H, for the paper's gain and
+a steeper one, beside the line "leading corner = H": where the curve lies below the
+line the law does not lift the nose over the edge. Right: the same corner in two
+simulated trials (seed 0 of ``climbcap reproduce``, 15 and 20 cm boxes), with the head
+joint's measured angle.
+
+    python benchmarks/head_ceiling.py [--out docs/figures/head_ceiling.png]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from climbcap.gait import PAPER_GAIT
+from climbcap.presets import preset
+from controller.laws import CM_PER_DEG, HeadController
+from sim.scenarios import scenario
+from sim.trial import run_trial
+
+HEAD_GEOM = "segment_1_box"
+HEAD_JOINT = "body_pitch_1"
+
+
+def _head_box(model):
+    """(centre, half sizes) of the head's collision box in the head frame, m."""
+    geom = model.geom(HEAD_GEOM)
+    return np.array(geom.pos), np.array(geom.size)
+
+
+def _corners(centre, half):
+    signs = np.array([[sx, sz] for sx in (-1, 1) for sz in (-1, 1)], float)
+    return centre[[0, 2]] + signs * half[[0, 2]]          # (4, 2): x, z in the head frame
+
+
+def leading_corner_height(model, theta, joint_height: float) -> float:
+    """Height above ground of the head box's forward-most corner, m, with the head pitched
+    up by ``theta`` rad about a level segment 2 whose head joint is at ``joint_height``."""
+    xz = _corners(*_head_box(model))
+    c, s = math.cos(theta), math.sin(theta)
+    x = xz[:, 0] * c - xz[:, 1] * s
+    z = xz[:, 0] * s + xz[:, 1] * c
+    return joint_height + float(z[np.argmax(x)])
+
+
+def law_ceiling(model, design, gain: float, heights) -> np.ndarray:
+    """Leading-corner height for each obstacle height under theta = gain * H, m."""
+    head = HeadController.for_design(design, k_raise=gain)
+    return np.array([leading_corner_height(model, min(gain * CM_PER_DEG * h, head.upper), design.head_joint_height)
+                     for h in heights])
+
+
+class _CornerRecorder:
+    """Observer for :func:`sim.trial.run_trial`: time, leading-corner height, head angle."""
+
+    def __init__(self):
+        self.rows = []
+
+    def __call__(self, model, data):
+        geom = model.geom(HEAD_GEOM).id
+        half = model.geom_size[geom]
+        R = data.geom_xmat[geom].reshape(3, 3)
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+        corners = data.geom_xpos[geom] + (signs * half) @ R.T
+        lead = corners[np.argmax(corners[:, 0])]
+        angle = data.qpos[model.jnt_qposadr[model.joint(HEAD_JOINT).id]]
+        self.rows.append((data.time, lead[2], math.degrees(angle)))
+
+
+def trace(name: str, seed: int = 0):
+    """(times s, leading-corner heights m, head angles deg, result) of one scenario trial."""
+    recorder = _CornerRecorder()
+    config = scenario(name).trial(preset("paper"), PAPER_GAIT, seed, randomize=True)
+    result = run_trial(config, observer=recorder)
+    t, z, a = map(np.array, zip(*recorder.rows))
+    return t, z, a, result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("docs/figures/head_ceiling.png"))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from sim.mjcf import SimSettings, compile_model, scene_spec
+
+    design = preset("paper")
+    spec, _ = scene_spec(design, SimSettings())
+    model = compile_model(spec)
+    heights = np.linspace(0.05, 0.30, 101)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.3), gridspec_kw={"width_ratios": [1, 1.3, 1.3]})
+    ax = axes[0]
+    ax.plot(100 * heights, 100 * heights, color="0.5", lw=1, label="leading corner = H")
+    for gain, style in ((2.0, "-"), (3.0, "--")):
+        lead = law_ceiling(model, design, gain, heights)
+        above = lead >= heights
+        top = 100 * heights[above].max() if above.any() else float("nan")
+        ax.plot(100 * heights, 100 * lead, style, color="C0",
+                label=f"K_p1 = {gain:g} deg/cm: clears up to {top:.1f} cm")
+        print(f"K_p1 = {gain:g}: the leading corner clears the edge up to H = {top:.1f} cm "
+              f"(segment 2 level, head joint at a = {100 * design.head_joint_height:.0f} cm)")
+    ax.set_xlabel("obstacle height H (cm)")
+    ax.set_ylabel("head's leading corner (cm)")
+    ax.set_title("head law theta = K_p1 (Z_max + a), Z_max = H - a")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    for ax, name in zip(axes[1:], ("box-15", "box-20")):
+        t, z, a, result = trace(name, args.seed)
+        top = result.top_height
+        ax.plot(t, 100 * z, color="C0", label="leading corner")
+        ax.axhline(100 * top, color="k", lw=1, ls=":", label=f"top edge {100 * top:.0f} cm")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("height (cm)")
+        ax.set_ylim(0, 35)
+        twin = ax.twinx()
+        twin.plot(t, a, color="C3", lw=0.8, alpha=0.7, label="head joint angle")
+        twin.set_ylabel("head joint angle (deg)", color="C3")
+        twin.set_ylim(-90, 90)
+        outcome = result.outcome if result.time_to_success is None else f"success at {result.time_to_success:.1f} s"
+        ax.set_title(f"{name}, seed {args.seed}: {outcome}")
+        lines = ax.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
+        ax.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="upper left")
+        print(f"{name}: {outcome}; leading corner at most {100 * z.max():.1f} cm "
+              f"(top {100 * top:.0f} cm); last 10 s: {100 * np.median(z[t > t[-1] - 10]):.1f} cm median")
+    fig.tight_layout()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=110)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
