@@ -1,11 +1,15 @@
 """Cost of a closed-loop trial vs bare ``mj_step`` of the same model (same run).
 
-Runs a 42 s (14-cycle) feedback-controller trial of the paper robot on flat ground, then
-steps the same compiled model the same number of times with the recorded controls and
-no sensing or controller (so both runs do the same physics), and times the controller's
-own share (sensor synthesis + update) inside the trial.
+Runs a 42 s (14-cycle) feedback-controller trial of the paper robot on flat ground. The
+trial is cut into chunks of ``--chunk`` control ticks; after each chunk a second
+``MjData``, copied from the trial's state at the chunk's start, steps the same model
+through the same chunk with the recorded controls and no sensing or controller. The two
+therefore do the same physics (checked: the replay ends in the trial's state), and,
+being timed a fraction of a second apart, on the same machine state: a VM whose speed
+drifts over seconds no longer skews the ratio. The controller's own share (sensor
+synthesis + update) is timed inside the trial.
 
-    python benchmarks/bench_sim.py [--cycles 14]
+    python benchmarks/bench_sim.py [--cycles 14] [--repeat 5] [--chunk 50]
 
 Targets (issue 4): trial <= 1.3 x bare mj_step; >= 20 x real time on one core.
 """
@@ -18,6 +22,7 @@ import statistics
 import time
 
 import mujoco
+import numpy as np
 
 from climbcap.presets import preset
 from sim.mjcf import SimSettings, scene_spec
@@ -25,36 +30,43 @@ from sim.plant import SimPlant
 from sim.trial import TrialConfig, make_controller
 
 
-def _trial(design, config, model, ticks, per_tick):
-    """One closed-loop run; (wall s, controller s, controls per tick)."""
-    data = mujoco.MjData(model)
+def _paired_run(design, config, model, ticks, per_tick, chunk):
+    """One trial with chunk-paired bare replays: (trial s, bare s, controller s, max |dq|)."""
+    data, bare = mujoco.MjData(model), mujoco.MjData(model)
     plant = SimPlant(model, data, design, config.gait.period, rng=0)
     controller = make_controller("feedback", design)
-    t_ctrl, controls = 0.0, []
-    t0 = time.perf_counter()
-    for _ in range(ticks):
-        c0 = time.perf_counter()
-        plant.write(controller.update(plant.read()))
-        t_ctrl += time.perf_counter() - c0
-        controls.append(data.ctrl.copy())
-        mujoco.mj_step(model, data, nstep=per_tick)
-    return time.perf_counter() - t0, t_ctrl, controls
-
-
-def _bare(model, controls, per_tick):
-    """The same model stepped with the same controls, no sensing or controller; wall s."""
-    data = mujoco.MjData(model)
-    t0 = time.perf_counter()
-    for ctrl in controls:
-        data.ctrl[:] = ctrl
-        mujoco.mj_step(model, data, nstep=per_tick)
-    return time.perf_counter() - t0
+    plant.read()                        # compile the sensor kernels outside the timing
+    controls = np.zeros((chunk, model.nu))
+    t_trial = t_bare = t_ctrl = 0.0
+    mismatch = 0.0
+    clock = time.perf_counter
+    for first in range(0, ticks, chunk):
+        n = min(chunk, ticks - first)
+        mujoco.mj_copyData(bare, model, data)
+        t0 = clock()
+        for k in range(n):
+            c0 = clock()
+            plant.write(controller.update(plant.read()))
+            t_ctrl += clock() - c0
+            controls[k] = data.ctrl
+            mujoco.mj_step(model, data, nstep=per_tick)
+        t1 = clock()
+        for k in range(n):
+            bare.ctrl[:] = controls[k]
+            mujoco.mj_step(model, bare, nstep=per_tick)
+        t2 = clock()
+        t_trial += t1 - t0
+        t_bare += t2 - t1
+        mismatch = max(mismatch, float(np.max(np.abs(bare.qpos - data.qpos))))
+    return t_trial, t_bare, t_ctrl, mismatch
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cycles", type=float, default=14.0)
-    parser.add_argument("--repeat", type=int, default=5, help="interleaved runs; medians are reported")
+    parser.add_argument("--repeat", type=int, default=5, help="runs; medians are reported")
+    parser.add_argument("--chunk", type=int, default=50,
+                        help="control ticks per paired chunk (trial, then bare replay of the same chunk)")
     parser.add_argument("--rigid-legs", action="store_true",
                         help="without the directionally compliant legs (SimSettings.leg_yield_stiffness = 0)")
     args = parser.parse_args()
@@ -66,19 +78,21 @@ def main() -> None:
     per_tick = int(round(1.0 / (config.control_rate * model.opt.timestep)))
     ticks = int(math.ceil(args.cycles * config.gait.period / (per_tick * model.opt.timestep)))
     steps = ticks * per_tick
-    trials, bares, ctrls = [], [], []
+    trials, bares, ctrls, mismatches = [], [], [], []
     for _ in range(args.repeat):
-        t_trial, t_ctrl, controls = _trial(design, config, model, ticks, per_tick)
+        t_trial, t_bare, t_ctrl, mismatch = _paired_run(design, config, model, ticks, per_tick, args.chunk)
         trials.append(t_trial)
+        bares.append(t_bare)
         ctrls.append(t_ctrl)
-        bares.append(_bare(model, controls, per_tick))
+        mismatches.append(mismatch)
     ratios = [t / b for t, b in zip(trials, bares)]
     t_trial, t_bare = statistics.median(trials), statistics.median(bares)
     sim_time = steps * model.opt.timestep
     print(f"simulated          {sim_time:8.1f} s ({steps} steps, control every {per_tick} steps), "
-          f"medians of {args.repeat} interleaved runs")
+          f"medians of {args.repeat} runs, paired in chunks of {args.chunk} ticks")
     print(f"trial wall         {t_trial:8.3f} s   {steps / t_trial:9.0f} steps/s   {sim_time / t_trial:6.1f} x real time")
-    print(f"bare mj_step wall  {t_bare:8.3f} s   {steps / t_bare:9.0f} steps/s  (same controls replayed)")
+    print(f"bare mj_step wall  {t_bare:8.3f} s   {steps / t_bare:9.0f} steps/s  (same states and controls "
+          f"replayed; largest |qpos| difference at a chunk's end {max(mismatches):.1e})")
     print(f"ratio trial/bare   {statistics.median(ratios):8.3f}  (runs: {', '.join(f'{r:.2f}' for r in ratios)})")
     print(f"controller share   {100 * statistics.median(ctrls) / t_trial:8.1f} %  (sensors + update)")
 
