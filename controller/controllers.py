@@ -59,7 +59,8 @@ class _TemplateController:
         return frame.time > self._last_time and frame.phase >= self._last_phase
 
     def _finish(self, frame: SensorFrame, positions: np.ndarray) -> JointTargets:
-        np.clip(positions, self._lower, self._upper, out=positions)
+        np.maximum(positions, self._lower, out=positions)   # np.clip, without its per-call
+        np.minimum(positions, self._upper, out=positions)   # overhead (every control tick)
         targets = JointTargets(frame.time, positions)
         self._last, self._last_time, self._last_phase = targets, frame.time, frame.phase
         return targets
@@ -181,14 +182,14 @@ class FeedbackController(_TemplateController):
 
     def _log(self, frame, decision, pitch_angle, flag) -> None:
         est = self._estimate
-        self.log.append(
-            time=frame.time, phase=frame.phase, decision=decision, branch=self._branch,
-            z_max=_NAN if est is None or est.z_max is None else est.z_max,
-            z_min=_NAN if est is None or est.z_min is None else est.z_min,
-            hits=0 if est is None else est.hits, samples=0 if est is None else est.samples,
-            duty=self.duty.duty_factors(), floating=self._floating, pitch_joint=self._pitch_joint,
-            head_angle=self._last.positions[self._head_index] if self._last is not None else _NAN,
-            pitch_angle=pitch_angle, flag=flag)
+        self.log.append_row(     # in log.COLUMNS order
+            frame.time, frame.phase, decision, self._branch,
+            _NAN if est is None or est.z_max is None else est.z_max,
+            _NAN if est is None or est.z_min is None else est.z_min,
+            0 if est is None else est.hits, 0 if est is None else est.samples,
+            self.duty.duty_factors(), self._floating, self._pitch_joint,
+            self._last.positions[self._head_index] if self._last is not None else _NAN,
+            pitch_angle, flag)
 
 
 CONTROLLER_NAMES = ("feedback", "open-loop", "open-loop-flat")

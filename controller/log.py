@@ -23,18 +23,29 @@ COLUMNS = ("time", "phase", "decision", "branch", "z_max", "z_min", "hits", "sam
 
 
 class DecisionLog:
-    """Append-only columns; :meth:`arrays` and :meth:`records` for analysis."""
+    """Append-only rows; :meth:`arrays` and :meth:`records` for analysis."""
 
     def __init__(self):
-        self._cols: dict[str, list] = {name: [] for name in COLUMNS}
+        self._rows: list[tuple] = []
 
     def __len__(self) -> int:
-        return len(self._cols["time"])
+        return len(self._rows)
 
     def append(self, **values) -> None:
-        cols = self._cols
-        for name in COLUMNS:
-            cols[name].append(values[name])
+        """One update's values, every column of :data:`COLUMNS` by name."""
+        self._rows.append(tuple(values[name] for name in COLUMNS))
+
+    def append_row(self, *values) -> None:
+        """One update's values in :data:`COLUMNS` order (what a controller calls at every
+        tick: no keyword dict to build)."""
+        if len(values) != len(COLUMNS):
+            raise ValueError(f"a row has {len(COLUMNS)} values ({', '.join(COLUMNS)}), got {len(values)}")
+        self._rows.append(values)
+
+    @property
+    def _cols(self) -> dict[str, list]:
+        columns = zip(*self._rows) if self._rows else ([] for _ in COLUMNS)
+        return {name: list(values) for name, values in zip(COLUMNS, columns)}
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Every column as a numpy array (``duty`` is (updates, N))."""
@@ -45,10 +56,9 @@ class DecisionLog:
 
     def records(self) -> list[dict]:
         """One dict per update (``duty`` as a list), e.g. for ``pandas.DataFrame``."""
-        names = list(self._cols)
         rows = []
-        for values in zip(*self._cols.values()):
-            row = dict(zip(names, values))
+        for values in self._rows:
+            row = dict(zip(COLUMNS, values))
             row["duty"] = np.asarray(row["duty"]).tolist()
             rows.append(row)
         return rows

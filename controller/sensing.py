@@ -102,7 +102,7 @@ class DutyFactorTracker:
         per_foot = self._sum / self._weight
         np.maximum(per_foot, 0.0, out=per_foot)      # clip to [0, 1] (rounding), without
         np.minimum(per_foot, 1.0, out=per_foot)      # np.clip's per-call overhead
-        return per_foot.reshape(self.n_segments, 2).sum(axis=1) * 0.5
+        return (per_foot[0::2] + per_foot[1::2]) * 0.5     # feet are (left, right) per segment
 
     def floating(self) -> np.ndarray:
         """Indices (1-based) of the floating segments; empty until the window is full."""

@@ -50,3 +50,14 @@ def noiseless_counts(antenna, feet, max_count, fsr_a, fsr_p, hit_force, grounded
         s = 1.0 / (1.0 + np.exp(-(contact_force - min(x, force_cap)) / width))
         cap[i] = np.int64(np.rint(grounded + scale * s))
     return fsr, cap, ok
+
+
+@njit(cache=True)
+def contact_counts(efc_address, exclude, geom, efc_force, foot_slot, is_antenna, params):
+    """:func:`elliptic_contact_loads` then :func:`noiseless_counts` in one call (one
+    dispatch less per control tick). ``params``: n_feet, max_count, fsr_a, fsr_p,
+    hit_force, grounded, suspended, s0, contact_force, width, force_cap."""
+    antenna, feet = elliptic_contact_loads(efc_address, exclude, geom, efc_force, foot_slot, is_antenna,
+                                           int(params[0]))
+    return noiseless_counts(max(antenna, 0.0), np.maximum(feet, 0.0), params[1], params[2], params[3],
+                            params[4], params[5], params[6], params[7], params[8], params[9], params[10])

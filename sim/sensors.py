@@ -79,7 +79,7 @@ import mujoco
 import numpy as np
 from scipy.special import expit
 
-from ._kernels import elliptic_contact_loads, noiseless_counts
+from ._kernels import contact_counts, elliptic_contact_loads, noiseless_counts
 
 __all__ = ["FsrModel", "CapacitanceModel", "SensorSynthesizer", "geom_normal_forces",
            "COUNT_MAX"]
@@ -354,6 +354,12 @@ class SensorSynthesizer:
         # one compiled pass over the contacts where it applies (tested equal to numpy's)
         self._compiled = (self._foot_slot is not None and fsr_split == "same"
                           and model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC)
+        self._fused_for = (fsr, capacitance)       # the models the fused parameters are of
+        self._fused = None
+        if self._compiled and fsr.noise_std == 0.0 and capacitance.noise_std == 0.0:
+            self._fused = np.array([self.foot_geoms.size, fsr.max_count, fsr._a, fsr._p, fsr.hit_force,
+                                    capacitance.grounded, capacitance.suspended, capacitance._s0,
+                                    capacitance.contact_force, capacitance.width, _FORCE_CAP], dtype=float)
 
     @property
     def n_feet(self) -> int:
@@ -390,6 +396,13 @@ class SensorSynthesizer:
 
     def read(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(fsr_counts (2,), capacitance_counts (n_feet,)), int64 raw counts 0..1023."""
+        if (self._compiled and self._fused is not None and data.ncon and self.fsr is self._fused_for[0]
+                and self.capacitance is self._fused_for[1]):
+            con = data.contact
+            fsr_c, cap_c, ok = contact_counts(con.efc_address, con.exclude, con.geom, data.efc_force,
+                                              self._foot_slot, self._is_antenna, self._fused)
+            if ok:
+                return fsr_c, cap_c
         fsr_f, feet_f = self.forces(data)          # clipped at 0 N
         if self._compiled and self.fsr.noise_std == 0.0 and self.capacitance.noise_std == 0.0:
             fsr, cap = self.fsr, self.capacitance

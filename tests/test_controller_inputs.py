@@ -294,3 +294,18 @@ def test_reset_then_any_first_frame_is_in_order(paper, layout):
         ctrl.reset()
         t = ctrl.update(SensorFrame.checked(layout, -5.0, -5.0, np.zeros(len(layout)), [0, 0], [0] * n))
         assert not t.held and len(ctrl.log) == 1 and ctrl.log.records()[0]["flag"] == ""
+
+
+def test_log_rows_and_keywords_agree_and_a_short_row_is_refused():
+    from controller.log import COLUMNS, DecisionLog
+    values = dict(time=0.1, phase=0.2, decision=True, branch="raise", z_max=0.05, z_min=math.nan, hits=3,
+                  samples=8, duty=np.array([1.0, 0.5]), floating=2, pitch_joint=1, head_angle=0.3,
+                  pitch_angle=-0.5, flag="")
+    by_name, by_row = DecisionLog(), DecisionLog()
+    by_name.append(**values)
+    by_row.append_row(*(values[name] for name in COLUMNS))
+    assert by_name.records() == by_row.records()
+    assert by_row.arrays()["duty"].shape == (1, 2) and len(by_row) == 1
+    with pytest.raises(ValueError, match="14 values"):
+        by_row.append_row(0.1, 0.2)
+    assert DecisionLog().arrays()["time"].size == 0

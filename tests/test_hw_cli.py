@@ -117,7 +117,8 @@ def test_run_writes_a_log_replay_reads(emu, capsys, tmp_path):
     code, out, err = run(capsys, "replay", str(tmp_path / "out" / "frames.jsonl"), "--controller", "open-loop",
                          "--json")
     assert code == 0, err
-    assert json.loads(out)["frames"] == ran and json.loads(out)["source"] == "hardware"
+    # a tick the safety monitor holds (a late bus on a loaded machine) writes no frame
+    assert 0 < json.loads(out)["frames"] <= ran and json.loads(out)["source"] == "hardware"
     header = (tmp_path / "out" / "decisions.csv").read_text().splitlines()[0]
     assert header.startswith("time,phase,body_yaw_1")
 

@@ -317,6 +317,25 @@ def test_compiled_contact_loads_equal_the_numpy_path(paper):
     assert checked >= 15
 
 
+def test_read_follows_a_sensor_model_swapped_after_construction(paper):
+    """The one-call compiled read keeps the models it was built for; a model set later is
+    used (through the general path), not the stale constants."""
+    from sim.mjcf import SimSettings, compile_model, scene_spec
+    from sim.plant import SimPlant
+    from sim.sensors import _to_counts
+    spec, _ = scene_spec(paper, SimSettings())
+    model = compile_model(spec)
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=50)          # standing: the feet carry the weight
+    synth = SimPlant(model, data, paper, 3.0).sensors
+    assert data.ncon and synth._fused is not None
+    before = synth.read(data)[1]
+    synth.capacitance = CapacitanceModel(contact_force=50.0)     # needs 50 N to read contact
+    after = synth.read(data)[1]
+    assert after.tolist() == _to_counts(synth.capacitance._curve(synth.forces(data)[1]), 0.0, None).tolist()
+    assert after.tolist() != before.tolist()
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.floats(0, 50), st.lists(st.floats(0, 50), min_size=1, max_size=16))
 def test_compiled_counts_equal_the_curves(antenna, feet):
