@@ -31,24 +31,21 @@ HEAD_GEOM = "segment_1_box"
 HEAD_JOINT = "body_pitch_1"
 
 
-def _head_box(model):
-    """(centre, half sizes) of the head's collision box in the head frame, m."""
-    geom = model.geom(HEAD_GEOM)
-    return np.array(geom.pos), np.array(geom.size)
+_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 
 
-def _corners(centre, half):
-    signs = np.array([[sx, sz] for sx in (-1, 1) for sz in (-1, 1)], float)
-    return centre[[0, 2]] + signs * half[[0, 2]]          # (4, 2): x, z in the head frame
+def _corner_offsets(model) -> np.ndarray:
+    """(8, 3) corners of the head's collision box relative to the box centre, in its frame, m."""
+    return _SIGNS * model.geom_size[model.geom(HEAD_GEOM).id]
 
 
 def leading_corner_height(model, theta, joint_height: float) -> float:
     """Height above ground of the head box's forward-most corner, m, with the head pitched
     up by ``theta`` rad about a level segment 2 whose head joint is at ``joint_height``."""
-    xz = _corners(*_head_box(model))
+    corners = model.geom_pos[model.geom(HEAD_GEOM).id] + _corner_offsets(model)   # head frame
     c, s = math.cos(theta), math.sin(theta)
-    x = xz[:, 0] * c - xz[:, 1] * s
-    z = xz[:, 0] * s + xz[:, 1] * c
+    x = corners[:, 0] * c - corners[:, 2] * s
+    z = corners[:, 0] * s + corners[:, 2] * c
     return joint_height + float(z[np.argmax(x)])
 
 
@@ -64,16 +61,16 @@ class _CornerRecorder:
 
     def __init__(self):
         self.rows = []
+        self._ids = None
 
     def __call__(self, model, data):
-        geom = model.geom(HEAD_GEOM).id
-        half = model.geom_size[geom]
-        R = data.geom_xmat[geom].reshape(3, 3)
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
-        corners = data.geom_xpos[geom] + (signs * half) @ R.T
+        if self._ids is None:      # looked up once, on the first call
+            self._ids = (model.geom(HEAD_GEOM).id, _corner_offsets(model),
+                         model.jnt_qposadr[model.joint(HEAD_JOINT).id])
+        geom, offsets, qadr = self._ids
+        corners = data.geom_xpos[geom] + offsets @ data.geom_xmat[geom].reshape(3, 3).T
         lead = corners[np.argmax(corners[:, 0])]
-        angle = data.qpos[model.jnt_qposadr[model.joint(HEAD_JOINT).id]]
-        self.rows.append((data.time, lead[2], math.degrees(angle)))
+        self.rows.append((data.time, lead[2], math.degrees(data.qpos[qadr])))
 
 
 def trace(name: str, seed: int = 0):

@@ -42,17 +42,11 @@ class DecisionLog:
             raise ValueError(f"a row has {len(COLUMNS)} values ({', '.join(COLUMNS)}), got {len(values)}")
         self._rows.append(values)
 
-    @property
-    def _cols(self) -> dict[str, list]:
-        columns = zip(*self._rows) if self._rows else ([] for _ in COLUMNS)
-        return {name: list(values) for name, values in zip(COLUMNS, columns)}
-
     def arrays(self) -> dict[str, np.ndarray]:
         """Every column as a numpy array (``duty`` is (updates, N))."""
-        out = {}
-        for name, values in self._cols.items():
-            out[name] = np.array(values) if values else np.zeros(0)
-        return out
+        if not self._rows:
+            return {name: np.zeros(0) for name in COLUMNS}
+        return {name: np.array(values) for name, values in zip(COLUMNS, zip(*self._rows))}
 
     def records(self) -> list[dict]:
         """One dict per update (``duty`` as a list), e.g. for ``pandas.DataFrame``."""
