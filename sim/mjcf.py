@@ -85,11 +85,15 @@ class SimSettings:
     until something touches them; the robot never sleeps. A settled pile the robot has
     not reached costs about a tenth as much per step (67 vs 772 us here); once touched,
     the pile is awake again. Trials without free pieces are bit-identical either way."""
-    solver: str = "PGS"
-    """MuJoCo constraint solver: "PGS" (default), "CG" or "Newton". With the dozen
-    stance-foot contacts of this robot PGS is about 3.5 x faster per step than Newton
-    (benchmarks/bench_sim.py) and, at its default tolerance, walks the same trajectory
-    (tested: flat-ground displacement within 1 cm of Newton's after 6 s)."""
+    solver: str = "auto"
+    """MuJoCo constraint solver: "auto" (default), "PGS", "CG" or "Newton". "auto" takes
+    PGS for the robot alone or with fixed obstacles and Newton for a scene with free
+    obstacle pieces (the shifting pile, free rocks). Measured with MuJoCo 4.1 on the 15 cm
+    box the two cost the same per step (155 vs 145 us); PGS walks the same trajectory
+    (tested: flat-ground displacement within 1 cm of Newton's). On the pile, whose
+    stacked condim-6 pieces PGS does not converge on within its 100 iterations, Newton
+    needs 3 to 5 and runs the trial 4 times faster (python benchmarks/bench_sim.py
+    --scenario pile)."""
     solref_timeconst: float = 0.01
     kp: float = 20.0
     """Servo stiffness, N m / rad."""
@@ -156,8 +160,9 @@ class SimSettings:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise SimModelError(f"settings.{name} must be > 0, got {value}")
-        if self.solver not in _SOLVERS:
-            raise SimModelError(f"settings.solver must be one of {', '.join(_SOLVERS)}, got {self.solver!r}")
+        if self.solver not in _SOLVERS and self.solver != "auto":
+            raise SimModelError(f"settings.solver must be auto or one of {', '.join(_SOLVERS)}, "
+                                f"got {self.solver!r}")
         if self.antenna_contact not in ("tip", "shaft"):
             raise SimModelError(f"settings.antenna_contact must be 'tip' or 'shaft', got {self.antenna_contact!r}")
         if not 0.0 < self.toe_mass_fraction < 1.0:
@@ -347,7 +352,7 @@ def _options(spec: mujoco.MjSpec, settings: SimSettings) -> None:
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = settings.impratio
     spec.option.noslip_iterations = settings.noslip_iterations
-    spec.option.solver = _SOLVERS[settings.solver]
+    spec.option.solver = _SOLVERS["PGS" if settings.solver == "auto" else settings.solver]
     if settings.sleep:
         spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
 
@@ -380,8 +385,14 @@ def scene_spec(design: RobotDesign, settings: SimSettings = SimSettings(), *, ob
     if obstacle is not None:
         resolved = obstacle.resolve(rng) if hasattr(obstacle, "resolve") else obstacle
         info = resolved.add_to(spec, obstacle_x)
+        if settings.solver == "auto" and _has_free_bodies(spec):
+            spec.option.solver = _SOLVERS["Newton"]
     add_robot(spec, design, settings, position=start, yaw=yaw)
     return spec, info
+
+
+def _has_free_bodies(spec: mujoco.MjSpec) -> bool:
+    return any(j.type == mujoco.mjtJoint.mjJNT_FREE for j in spec.joints)
 
 
 def compile_model(spec: mujoco.MjSpec) -> mujoco.MjModel:

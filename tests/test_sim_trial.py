@@ -105,8 +105,29 @@ def test_pgs_walks_the_same_trajectory_as_newton(paper, walk):
     from sim.mjcf import SimSettings
     newton = run_trial(TrialConfig(paper, None, controller="open-loop", cycles=2,
                                    settings=SimSettings(solver="Newton")))
-    assert walk.config.settings.solver == "PGS"
+    assert walk.config.settings.solver == "auto"          # PGS on flat ground
     assert np.allclose(newton.series.centre[-1], walk.series.centre[-1], atol=0.01)
+
+
+@pytest.mark.parametrize("obstacle, solver", [(None, "PGS"), ("box:0.1", "PGS"), ("pipe", "PGS"),
+                                              ("pile", "Newton"), ("pipe:free_rocks=true", "Newton")])
+def test_auto_solver_is_newton_only_where_obstacle_pieces_are_free(paper, obstacle, solver):
+    import mujoco
+
+    from sim.mjcf import compile_model, scene_spec
+    from sim.obstacles import parse_obstacle
+    spec, _ = scene_spec(paper, obstacle=None if obstacle is None else parse_obstacle(obstacle),
+                         rng=np.random.default_rng(0))
+    assert compile_model(spec).opt.solver == getattr(mujoco.mjtSolver, f"mjSOL_{solver.upper()}")
+
+
+def test_auto_solver_is_bit_identical_to_pgs_without_free_pieces(paper):
+    from sim.mjcf import SimSettings
+    from sim.obstacles import Box
+    auto = run_trial(TrialConfig(paper, Box(height=0.1), controller="feedback", cycles=0.5))
+    pgs = run_trial(TrialConfig(paper, Box(height=0.1), controller="feedback", cycles=0.5,
+                                settings=SimSettings(solver="PGS")))
+    assert np.array_equal(auto.series.head, pgs.series.head)
 
 
 def test_tick_count_is_not_inflated_by_rounding(paper):
