@@ -3,7 +3,8 @@ as sweeps (:mod:`sim.sweep`) into one durable store, and a paper-vs-simulation t
 
 Each scenario becomes a sweep over ``trials`` seeds with the reproduction's randomization
 drawn per trial: start offset uniform in +-2 cm, heading in +-3 deg, friction in +-10 %
-of the design's mu. Every finished trial is committed to ``OUT/reproduce.db`` at once, so
+of the design's mu. The sweeps run as one batch (:func:`sim.sweep.run_sweeps`), the
+longest trials first, so both workers stay busy to the end. Every finished trial is committed to ``OUT/reproduce.db`` at once, so
 an interrupted reproduction resumes where it stopped. The table (``OUT/reproduce.md``,
 ``OUT/reproduce.json``) gives per scenario the paper's result, the simulated successes
 with a Wilson 95 % interval, the mean time to cross, and the failure modes (outcome
@@ -91,7 +92,7 @@ class ReproductionResult:
 def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCENARIOS, design: str = "paper",
               plots: bool = True, progress: bool | None = None) -> ReproductionResult:
     """Run (or resume) the reproduction into folder ``out``; see the module docs."""
-    from sim.sweep import make_engine, run_sweep, spec_from_dict, wilson_interval
+    from sim.sweep import make_engine, run_sweeps, spec_from_dict, wilson_interval
     from sim.sweep.store import ResultStore
 
     from .scenarios import scenario
@@ -105,8 +106,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     ran = skipped = 0
     engine = make_engine(workers)
     try:
-        for spec, plan in zip(specs, plans):
-            run = run_sweep(spec, db, engine=engine, progress=progress, plan=plan)
+        for run in run_sweeps(specs, db, engine=engine, progress=progress, plans=plans):
             ran += run.ran
             skipped += run.skipped
     finally:

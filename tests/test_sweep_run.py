@@ -17,7 +17,7 @@ import pytest
 
 from cli_run import run
 from sim.sweep.engines import ProcessEngine, SerialEngine
-from sim.sweep.runner import run_sweep
+from sim.sweep.runner import run_sweep, run_sweeps
 from sim.sweep.spec import spec_from_dict
 from sim.sweep.store import METRICS, ResultStore
 
@@ -55,6 +55,22 @@ def test_serial_and_two_workers_give_bit_identical_results(tmp_path):
             assert {c: a[k][c] for c in _COMPARED} == {c: b[k][c] for c in _COMPARED}
             x, y = s1.series(k), s2.series(k)
             assert all(np.array_equal(x[n], y[n]) for n in ("time", "head", "centre"))
+
+
+def test_sweeps_run_as_one_batch_longest_first_each_its_own_run(tmp_path):
+    short = spec_from_dict({"name": "short", "scenario": "box", "axes": {"height": 0.03, "seed": [0, 1],
+                                                                        "cycles": 0.2}})
+    long = spec_from_dict({"name": "long", "scenario": "box", "axes": {"height": 0.03, "seed": [0, 1],
+                                                                      "cycles": 0.4}})
+    order = []
+    db = tmp_path / "batch.db"
+    runs = run_sweeps([short, long], db, engine=SerialEngine(), on_record=lambda r: order.append(r["key"]))
+    assert [r.name for r in runs] == ["short", "long"] and [r.ran for r in runs] == [2, 2]
+    assert order == long.plan().keys + short.plan().keys          # longest first, then plan order
+    with ResultStore(db, create=False) as store:
+        assert [(r["name"], r["status"]) for r in store.runs()] == [("short", "finished"), ("long", "finished")]
+    again = run_sweeps([short, long], db, engine=SerialEngine())
+    assert [(r.ran, r.skipped, r.run_id) for r in again] == [(0, 2, None), (0, 2, None)]
 
 
 def test_a_trial_that_raises_is_an_error_and_the_sweep_goes_on(tmp_path):

@@ -6,7 +6,8 @@ friction and design parameters, stored durably and reported against the predicte
 * :mod:`~sim.sweep.worker`: one trial from its configuration (in any process);
 * :mod:`~sim.sweep.engines`: serial, process pool and Dask execution;
 * :mod:`~sim.sweep.store`: the SQLite store (one row per finished trial) and series;
-* :mod:`~sim.sweep.runner`: :func:`run_sweep` (plan, skip what is done, run, commit);
+* :mod:`~sim.sweep.runner`: :func:`run_sweep` (plan, skip what is done, run, commit) and
+  :func:`run_sweeps` (several sweeps as one batch on one engine, the longest trials first);
 * :mod:`~sim.sweep.stats`: Wilson intervals and the logistic fit;
 * :mod:`~sim.sweep.probabilistic`: the Monte Carlo bound P(climb h) = P(H_max >= h);
 * :mod:`~sim.sweep.report`: markdown, JSON and PNG reports;
@@ -28,7 +29,7 @@ _EXPORTS = {
     "worker": ("run_one", "build_trial_config"),
     "engines": ("Task", "SerialEngine", "ProcessEngine", "DaskEngine", "EngineError", "make_engine"),
     "store": ("ResultStore", "SweepStoreError"),
-    "runner": ("SweepRun", "run_sweep"),
+    "runner": ("SweepRun", "run_sweep", "run_sweeps"),
     "stats": ("wilson_interval", "fit_logistic", "LogisticFit", "simulated_limit"),
     "probabilistic": ("BoundDistribution", "bound_distribution", "p_climb"),
     "report": ("SweepReport", "build_report"),

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["SweepRun", "run_sweep"]
+__all__ = ["SweepRun", "run_sweep", "run_sweeps"]
 
 
 @dataclass
@@ -57,29 +57,48 @@ def run_sweep(spec, db: str | Path, *, engine=None, workers: int = 1, progress: 
     ``retry_errors``: run again the trials recorded as errors (their rows are replaced);
     ``on_record(record)``: called after each trial is committed.
     """
+    return run_sweeps([spec], db, engine=engine, workers=workers, progress=progress,
+                      retry_errors=retry_errors, on_record=on_record,
+                      plans=None if plan is None else [plan])[0]
+
+
+def run_sweeps(specs, db: str | Path, *, engine=None, workers: int = 1, progress: bool | None = False,
+               retry_errors: bool = False, on_record: Callable[[dict], None] | None = None,
+               plans=None) -> list[SweepRun]:
+    """:func:`run_sweep` for several sweeps into one ``db`` on one engine, as one batch:
+    their trials go to the workers together, the longest first (simulated time), so no
+    worker waits for the last trial of one sweep while the next sweep's are ready. Each
+    sweep is its own run in the store and gets its own :class:`SweepRun` (in ``specs``
+    order, ``wall_time`` the batch's); the progress bar counts them all."""
     from .engines import Task, make_engine
     from .store import ResultStore
-    plan = spec.plan() if plan is None else plan
+    plans = [spec.plan() for spec in specs] if plans is None else list(plans)
     store = ResultStore(db)
     own_engine = engine is None
+    summaries: list[SweepRun] = []
     try:
         done = store.keys()
         if retry_errors:
             done -= store.error_keys()
-        todo = [t for t in plan.trials if t.key not in done]
         if own_engine:
             engine = make_engine(workers)
-        summary = SweepRun(spec.name, Path(db), engine.description, len(plan), len(plan) - len(todo))
-        if not todo:
-            return summary
-        summary.run_id = store.begin_run(name=spec.name, spec=spec.as_dict(), engine=engine.description,
-                                         planned=len(plan), skipped=summary.skipped, versions=plan.versions)
-        by_key = {t.key: t for t in todo}
-        bar = _progress(len(todo), progress)
+        owner: dict[str, tuple[SweepRun, object, object]] = {}     # key -> (summary, trial, plan)
+        for spec, plan in zip(specs, plans):
+            todo = [t for t in plan.trials if t.key not in done and t.key not in owner]
+            summary = SweepRun(spec.name, Path(db), engine.description, len(plan), len(plan) - len(todo))
+            summaries.append(summary)
+            if todo:
+                summary.run_id = store.begin_run(name=spec.name, spec=spec.as_dict(),
+                                                 engine=engine.description, planned=len(plan),
+                                                 skipped=summary.skipped, versions=plan.versions)
+                owner.update((t.key, (summary, t, plan)) for t in todo)
+        if not owner:
+            return summaries
+        bar = _progress(len(owner), progress)
         t0 = time.perf_counter()
 
         def handle(record: dict) -> None:
-            trial = by_key[record["key"]]
+            summary, trial, plan = owner[record["key"]]
             if record["outcome"] != "error" and record.get("versions") != plan.versions:
                 from .worker import error_record
                 record = {**error_record(trial.key, f"VersionMismatch: the worker runs "
@@ -93,28 +112,42 @@ def run_sweep(spec, db: str | Path, *, engine=None, workers: int = 1, progress: 
             if record["outcome"] == "error":
                 summary.errors.append((trial.key, record["reason"]))
             if bar is not None:
-                bar.set_postfix(failed=summary.failed, refresh=False)
+                bar.set_postfix(failed=sum(s.failed for s in summaries), refresh=False)
                 bar.update(1)
             if on_record is not None:
                 on_record(record)
 
+        tasks = sorted((Task(key, trial.config) for key, (_, trial, _) in owner.items()),
+                       key=lambda task: -_simulated_time(task.config))      # stable: plan order
         status = "finished"
         try:
-            engine.run([Task(t.key, t.config) for t in todo], handle)
+            engine.run(tasks, handle)
         except KeyboardInterrupt:
-            summary.interrupted = True
+            for summary in summaries:
+                summary.interrupted = summary.run_id is not None
             status = "interrupted"
             raise
         finally:
-            summary.wall_time = time.perf_counter() - t0
+            wall = time.perf_counter() - t0
             if bar is not None:
                 bar.close()
-            store.end_run(summary.run_id, status)
-        return summary
+            for summary in summaries:
+                if summary.run_id is not None:
+                    summary.wall_time = wall
+                    store.end_run(summary.run_id, status)
+        return summaries
     finally:
         if own_engine and engine is not None:
             engine.close()
         store.close()
+
+
+def _simulated_time(config: dict) -> float:
+    """Seconds of simulation a trial asks for (its budget: cycles x gait period)."""
+    try:
+        return float(config["cycles"]) * float(config["gait"]["period"])
+    except (KeyError, TypeError, ValueError):
+        return 0.0
 
 
 def _progress(total: int, progress: bool | None):
