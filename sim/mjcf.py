@@ -83,8 +83,8 @@ class SimSettings:
     sleep: bool = True
     """Let free obstacle pieces that have come to rest sleep (MuJoCo's island sleeping)
     until something touches them; the robot never sleeps. A settled pile the robot has
-    not reached costs about a tenth as much per step (67 vs 772 us here); once touched,
-    the pile is awake again. Trials without free pieces are bit-identical either way."""
+    not reached adds 8 us per step to the robot's 145 asleep, 147 awake (Newton, measured
+    2026-12-18); once touched, the pile is awake again. Trials without free pieces are bit-identical either way."""
     solver: str = "auto"
     """MuJoCo constraint solver: "auto" (default), "PGS", "CG" or "Newton". "auto" takes
     PGS for the robot alone or with fixed obstacles and Newton for a scene with free
