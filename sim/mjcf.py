@@ -84,7 +84,8 @@ class SimSettings:
     """Let free obstacle pieces that have come to rest sleep (MuJoCo's island sleeping)
     until something touches them; the robot never sleeps. A settled pile the robot has
     not reached adds 8 us per step to the robot's 145 asleep, 147 awake (Newton, measured
-    2026-12-18); once touched, the pile is awake again. Trials without free pieces are bit-identical either way."""
+    2026-12-18); once touched, the pile is awake again. Trials without free pieces are
+    bit-identical either way."""
     solver: str = "auto"
     """MuJoCo constraint solver: "auto" (default), "PGS", "CG" or "Newton". "auto" takes
     PGS for the robot alone or with fixed obstacles and Newton for a scene with free
@@ -92,8 +93,7 @@ class SimSettings:
     box the two cost the same per step (155 vs 145 us); PGS walks the same trajectory
     (tested: flat-ground displacement within 1 cm of Newton's). On the pile, whose
     stacked condim-6 pieces PGS does not converge on within its 100 iterations, Newton
-    needs 3 to 5 and runs the trial 4 times faster (python benchmarks/bench_sim.py
-    --scenario pile)."""
+    needs 3 to 5 and runs the trial 4 times faster (``python benchmarks/bench_solver.py``)."""
     solref_timeconst: float = 0.01
     kp: float = 20.0
     """Servo stiffness, N m / rad."""
