@@ -84,8 +84,10 @@ def run_sweeps(specs, db: str | Path, *, engine=None, workers: int = 1, progress
             engine = make_engine(workers)
         owner: dict[str, tuple[SweepRun, object, object]] = {}     # key -> (summary, trial, plan)
         for spec, plan in zip(specs, plans):
+            # a trial an earlier sweep of the batch already runs is neither run twice nor "skipped"
             todo = [t for t in plan.trials if t.key not in done and t.key not in owner]
-            summary = SweepRun(spec.name, Path(db), engine.description, len(plan), len(plan) - len(todo))
+            skipped = sum(t.key in done for t in plan.trials)
+            summary = SweepRun(spec.name, Path(db), engine.description, len(plan), skipped)
             summaries.append(summary)
             if todo:
                 summary.run_id = store.begin_run(name=spec.name, spec=spec.as_dict(),
