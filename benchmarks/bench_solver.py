@@ -23,7 +23,7 @@ import numpy as np
 
 from climbcap.presets import preset
 from sim.mjcf import SimSettings
-from sim.scenarios import scenario
+from sim.scenarios import SCENARIOS, scenario
 from sim.trial import PAPER_GAIT, TrialWorld, make_controller
 
 
@@ -58,8 +58,12 @@ def main(argv=None) -> None:
     parser.add_argument("--scenario", default="pile", help="a climbcap sim --scenario name")
     parser.add_argument("--cycles", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--solvers", nargs="+", default=["PGS", "Newton"])
+    parser.add_argument("--solvers", nargs="+", default=["PGS", "Newton"], choices=["PGS", "CG", "Newton"])
     args = parser.parse_args(argv)
+    if args.scenario not in SCENARIOS:
+        parser.error(f"unknown scenario {args.scenario!r}; known: {', '.join(SCENARIOS)}")
+    if not args.cycles > 0:
+        parser.error(f"--cycles must be > 0, got {args.cycles:g}")
     print(f"scenario {args.scenario}, {args.cycles:g} cycles, seed {args.seed}, MuJoCo {mujoco.__version__}")
     rows = [timed_run(args.scenario, s, args.cycles, args.seed) for s in args.solvers]
     base = rows[0]["wall_s"]
