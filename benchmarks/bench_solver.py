@@ -29,9 +29,8 @@ from sim.trial import PAPER_GAIT, TrialWorld, make_controller
 
 def timed_run(name: str, solver: str, cycles: float, seed: int) -> dict:
     """Wall time and solver statistics of the first ``cycles`` of scenario ``name``."""
-    preset_ = scenario(name)
-    config = preset_.trial(preset("paper"), PAPER_GAIT, seed=seed, randomize=True,
-                           settings=SimSettings(solver=solver))
+    config = scenario(name).trial(preset("paper"), PAPER_GAIT, seed=seed, randomize=True,
+                                  settings=SimSettings(solver=solver))
     config = dataclasses.replace(config, cycles=cycles)
     world = TrialWorld(config)
     controller = make_controller(config.controller, config.design, config.gait)

@@ -4,11 +4,11 @@ as sweeps (:mod:`sim.sweep`) into one durable store, and a paper-vs-simulation t
 Each scenario becomes a sweep over ``trials`` seeds with the reproduction's randomization
 drawn per trial: start offset uniform in +-2 cm, heading in +-3 deg, friction in +-10 %
 of the design's mu. The sweeps run as one batch (:func:`sim.sweep.run_sweeps`), the
-longest trials first, so both workers stay busy to the end. Every finished trial is committed to ``OUT/reproduce.db`` at once, so
-an interrupted reproduction resumes where it stopped. The table (``OUT/reproduce.md``,
-``OUT/reproduce.json``) gives per scenario the paper's result, the simulated successes
-with a Wilson 95 % interval, the mean time to cross, and the failure modes (outcome
-counts). Plots: ``OUT/fig9_displacement.png`` (forward displacement vs time of every
+longest trials first, so both workers stay busy to the end. Every finished trial is
+committed to ``OUT/reproduce.db`` at once, so an interrupted reproduction resumes where
+it stopped. The table (``OUT/reproduce.md``, ``OUT/reproduce.json``) gives per scenario
+the paper's result, the simulated successes with a Wilson 95 % interval, the mean time
+to cross, and the failure modes (outcome counts). Plots: ``OUT/fig9_displacement.png`` (forward displacement vs time of every
 box and bundled-cylinder trial, feedback and open loop, as the paper's Fig. 9B) and
 ``OUT/fig8_box15.png`` (the decision log of one 15 cm box trial, as Fig. 8).
 """

@@ -396,8 +396,8 @@ class SensorSynthesizer:
 
     def read(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(fsr_counts (2,), capacitance_counts (n_feet,)), int64 raw counts 0..1023."""
-        if (self._compiled and self._fused is not None and data.ncon and self.fsr is self._fused_for[0]
-                and self.capacitance is self._fused_for[1]):
+        if (self._fused is not None and data.ncon and self.fsr is self._fused_for[0]
+                and self.capacitance is self._fused_for[1]):     # _fused is set only where _compiled
             con = data.contact
             fsr_c, cap_c, ok = contact_counts(con.efc_address, con.exclude, con.geom, data.efc_force,
                                               self._foot_slot, self._is_antenna, self._fused)
