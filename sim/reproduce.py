@@ -8,9 +8,10 @@ longest trials first, so both workers stay busy to the end. Every finished trial
 committed to ``OUT/reproduce.db`` at once, so an interrupted reproduction resumes where
 it stopped. The table (``OUT/reproduce.md``, ``OUT/reproduce.json``) gives per scenario
 the paper's result, the simulated successes with a Wilson 95 % interval, the mean time
-to cross, and the failure modes (outcome counts). Plots: ``OUT/fig9_displacement.png`` (forward displacement vs time of every
-box and bundled-cylinder trial, feedback and open loop, as the paper's Fig. 9B) and
-``OUT/fig8_box15.png`` (the decision log of one 15 cm box trial, as Fig. 8).
+to cross, and the failure modes (outcome counts). Plots: ``OUT/fig9_displacement.png``
+(forward displacement vs time of every box and bundled-cylinder trial, feedback and open
+loop, as the paper's Fig. 9B) and ``OUT/fig8_box15.png`` (the decision log of one 15 cm
+box trial, as Fig. 8).
 """
 
 from __future__ import annotations
