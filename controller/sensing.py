@@ -14,10 +14,11 @@ full window has been seen no segment is reported floating.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+
+from ._kernels import window_add
 
 __all__ = ["SensingConfig", "antenna_hit", "foot_contact", "DutyFactorTracker"]
 
@@ -57,8 +58,12 @@ class DutyFactorTracker:
     """Sliding-window duty factor of every segment from per-foot contact samples.
 
     Samples are weighted by the phase they cover (the phase step since the previous
-    sample), so an uneven sample rate does not bias the result.
+    sample), so an uneven sample rate does not bias the result. The window is a ring
+    buffer that grows as needed, updated by one compiled call per sample
+    (:func:`controller._kernels.window_add`).
     """
+
+    _INITIAL_CAPACITY = 512      # samples; one 3 s gait cycle at 100 Hz is 300
 
     def __init__(self, n_segments: int, config: SensingConfig = SensingConfig()):
         self.n_segments = n_segments
@@ -66,46 +71,44 @@ class DutyFactorTracker:
         self.reset()
 
     def reset(self) -> None:
-        self._samples: deque[tuple[float, float, np.ndarray]] = deque()   # (phase, weight, contact)
-        self._sum = np.zeros(2 * self.n_segments)
-        self._weight = 0.0
+        feet, cap = 2 * self.n_segments, self._INITIAL_CAPACITY
+        self._phases = np.empty(cap)
+        self._weights = np.empty(cap)
+        self._contacts = np.empty((cap, feet))
+        self._ring = np.zeros(2, dtype=np.int64)           # first slot, count
+        self._totals = np.array([0.0, np.nan])              # weight sum, last phase
+        self._sum = np.zeros(feet)
         self._start: float | None = None
-        self._last: float | None = None
+        self._duty = np.full(self.n_segments, np.nan)
 
     def add(self, phase: float, contact: np.ndarray) -> None:
         """Record per-foot contact (2N,) at gait phase ``phase`` (rad, increasing)."""
-        if self._last is None:
+        if self._start is None:
             self._start = phase
-            step = 0.0
-        else:
-            step = phase - self._last
-        self._last = phase
-        c = contact.astype(float)
-        self._samples.append((phase, step, c))
-        self._sum += step * c
-        self._weight += step
-        horizon = phase - self.config.window
-        while self._samples and self._samples[0][0] <= horizon:
-            _, w, old = self._samples.popleft()
-            self._sum -= w * old
-            self._weight -= w
+        if self._ring[1] == self._phases.size:
+            self._grow()
+        self._duty = window_add(self._phases, self._weights, self._contacts, self._ring, self._totals,
+                                self._sum, contact, float(phase), self.config.window)
+
+    def _grow(self) -> None:
+        order = (self._ring[0] + np.arange(self._ring[1])) % self._phases.size   # oldest first
+        extra = self._phases.size
+        self._phases = np.concatenate([self._phases[order], np.empty(extra)])
+        self._weights = np.concatenate([self._weights[order], np.empty(extra)])
+        self._contacts = np.concatenate([self._contacts[order], np.empty_like(self._contacts)])
+        self._ring[0] = 0
 
     @property
     def full(self) -> bool:
         """True once a whole window of phase has been seen."""
-        return self._last is not None and self._last - self._start >= self.config.window
+        return self._start is not None and self._totals[1] - self._start >= self.config.window
 
     def duty_factors(self) -> np.ndarray:
         """(N,) duty factor of every segment over the window (NaN before any step)."""
-        if self._weight <= 0.0:
-            return np.full(self.n_segments, np.nan)
-        per_foot = self._sum / self._weight
-        np.maximum(per_foot, 0.0, out=per_foot)      # clip to [0, 1] (rounding), without
-        np.minimum(per_foot, 1.0, out=per_foot)      # np.clip's per-call overhead
-        return (per_foot[0::2] + per_foot[1::2]) * 0.5     # feet are (left, right) per segment
+        return self._duty.copy()
 
     def floating(self) -> np.ndarray:
         """Indices (1-based) of the floating segments; empty until the window is full."""
         if not self.full:
             return np.zeros(0, dtype=int)
-        return np.flatnonzero(self.duty_factors() < self.config.floating_below) + 1
+        return np.flatnonzero(self._duty < self.config.floating_below) + 1

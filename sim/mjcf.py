@@ -67,6 +67,7 @@ ROBOT_PRIORITY = 1
 
 _SOLVERS = {"PGS": mujoco.mjtSolver.mjSOL_PGS, "CG": mujoco.mjtSolver.mjSOL_CG,
             "Newton": mujoco.mjtSolver.mjSOL_NEWTON}
+_JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE}
 
 
 class SimModelError(ValueError):
@@ -94,6 +95,12 @@ class SimSettings:
     (tested: flat-ground displacement within 1 cm of Newton's). On the pile, whose
     stacked condim-6 pieces PGS does not converge on within its 100 iterations, Newton
     needs 3 to 5 and runs the trial 4 times faster (``python benchmarks/bench_solver.py``)."""
+    jacobian: str = "auto"
+    """Constraint Jacobian storage: "auto" (default), "dense" or "sparse". "auto" takes
+    dense where "auto" takes PGS (MuJoCo's own rule switches at nv 60, and the robot has
+    nv 66) and sparse where obstacle pieces are free (each adds 6 dof). Dense runs the
+    robot's step 11 % faster (86 vs 96 us on the 15 cm box, 2026-12-18); the two differ
+    only by rounding (1e-13 m after 18 s of the same trial)."""
     solref_timeconst: float = 0.01
     kp: float = 20.0
     """Servo stiffness, N m / rad."""
@@ -163,6 +170,9 @@ class SimSettings:
         if self.solver not in _SOLVERS and self.solver != "auto":
             raise SimModelError(f"settings.solver must be auto or one of {', '.join(_SOLVERS)}, "
                                 f"got {self.solver!r}")
+        if self.jacobian not in _JACOBIANS and self.jacobian != "auto":
+            raise SimModelError(f"settings.jacobian must be auto or one of {', '.join(_JACOBIANS)}, "
+                                f"got {self.jacobian!r}")
         if self.antenna_contact not in ("tip", "shaft"):
             raise SimModelError(f"settings.antenna_contact must be 'tip' or 'shaft', got {self.antenna_contact!r}")
         if not 0.0 < self.toe_mass_fraction < 1.0:
@@ -353,6 +363,7 @@ def _options(spec: mujoco.MjSpec, settings: SimSettings) -> None:
     spec.option.impratio = settings.impratio
     spec.option.noslip_iterations = settings.noslip_iterations
     spec.option.solver = _SOLVERS["PGS" if settings.solver == "auto" else settings.solver]
+    spec.option.jacobian = _JACOBIANS["dense" if settings.jacobian == "auto" else settings.jacobian]
     if settings.sleep:
         spec.option.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
 
@@ -385,8 +396,11 @@ def scene_spec(design: RobotDesign, settings: SimSettings = SimSettings(), *, ob
     if obstacle is not None:
         resolved = obstacle.resolve(rng) if hasattr(obstacle, "resolve") else obstacle
         info = resolved.add_to(spec, obstacle_x)
-        if settings.solver == "auto" and _has_free_bodies(spec):
-            spec.option.solver = _SOLVERS["Newton"]
+        if _has_free_bodies(spec):      # "auto" choices for free obstacle pieces
+            if settings.solver == "auto":
+                spec.option.solver = _SOLVERS["Newton"]
+            if settings.jacobian == "auto":
+                spec.option.jacobian = _JACOBIANS["sparse"]
     add_robot(spec, design, settings, position=start, yaw=yaw)
     return spec, info
 

@@ -200,6 +200,61 @@ def test_splitting_a_step_with_the_same_contact_leaves_duty_unchanged(start, row
     np.testing.assert_allclose(a.duty_factors(), b.duty_factors(), atol=1e-12)
 
 
+class _DequeTracker:
+    """The duty-factor window as it was first written (a deque of samples and numpy
+    sums): the arithmetic the compiled ring buffer must repeat bit for bit."""
+
+    def __init__(self, n, window=TWO_PI):
+        from collections import deque
+        self.samples, self.sum, self.weight, self.last, self.window = deque(), np.zeros(2 * n), 0.0, None, window
+
+    def add(self, phase, contact):
+        step = 0.0 if self.last is None else phase - self.last
+        self.last = phase
+        c = contact.astype(float)
+        self.samples.append((phase, step, c))
+        self.sum += step * c
+        self.weight += step
+        while self.samples and self.samples[0][0] <= phase - self.window:
+            _, w, old = self.samples.popleft()
+            self.sum -= w * old
+            self.weight -= w
+
+    def duty_factors(self):
+        if self.weight <= 0.0:
+            return np.full(self.sum.size // 2, np.nan)
+        per_foot = np.minimum(np.maximum(self.sum / self.weight, 0.0), 1.0)
+        return (per_foot[0::2] + per_foot[1::2]) * 0.5
+
+
+@given(start=st.floats(-10, 10), window=st.floats(0.05, 20.0),
+       rows=st.lists(st.tuples(st.floats(1e-3, 0.5), contacts), min_size=1, max_size=80))
+def test_duty_factor_is_bit_equal_to_the_deque_window(start, window, rows):
+    tracker, reference = DutyFactorTracker(3, SensingConfig(window=window)), _DequeTracker(3, window)
+    phase = start
+    for step, c in rows:
+        phase += step
+        tracker.add(phase, np.array(c))
+        reference.add(phase, np.array(c))
+        np.testing.assert_array_equal(tracker.duty_factors(), reference.duty_factors())
+
+
+def test_the_window_grows_past_its_first_capacity_and_keeps_every_sample():
+    """Sparse samples first (the ring wraps round), then dense ones (more samples in the
+    window than the first capacity holds: it grows while wrapped)."""
+    tracker, reference = DutyFactorTracker(2, SensingConfig(window=6.0)), _DequeTracker(2, 6.0)
+    rng = np.random.default_rng(0)
+    steps = [0.05] * 1000 + [0.004] * 2000
+    phase = 0.0
+    for step in steps:
+        phase += step
+        c = rng.random(4) < 0.3
+        tracker.add(phase, c)
+        reference.add(phase, c)
+        np.testing.assert_array_equal(tracker.duty_factors(), reference.duty_factors())
+    assert tracker._phases.size > DutyFactorTracker._INITIAL_CAPACITY
+
+
 def test_reset_forgets_everything():
     tracker = _two_of_ten(3, 2, shrink=1e-9)
     assert tracker.floating().size

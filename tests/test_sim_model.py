@@ -120,6 +120,10 @@ def test_settings_are_validated():
         SimSettings(timestep=0.01, solref_timeconst=0.01)
     with pytest.raises(SimModelError, match="settings.kp"):
         SimSettings(kp=-1.0)
+    with pytest.raises(SimModelError, match="settings.solver must be auto or one of PGS, CG, Newton"):
+        SimSettings(solver="pgs")
+    with pytest.raises(SimModelError, match="settings.jacobian must be auto or one of dense, sparse"):
+        SimSettings(jacobian="Dense")
 
 
 def test_a_model_mujoco_rejects_is_a_clear_error(paper):

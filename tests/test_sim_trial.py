@@ -109,16 +109,29 @@ def test_pgs_walks_the_same_trajectory_as_newton(paper, walk):
     assert np.allclose(newton.series.centre[-1], walk.series.centre[-1], atol=0.01)
 
 
-@pytest.mark.parametrize("obstacle, solver", [(None, "PGS"), ("box:0.1", "PGS"), ("pipe", "PGS"),
-                                              ("pile", "Newton"), ("pipe:free_rocks=true", "Newton")])
-def test_auto_solver_is_newton_only_where_obstacle_pieces_are_free(paper, obstacle, solver):
+@pytest.mark.parametrize("obstacle, solver, jacobian", [
+    (None, "PGS", "dense"), ("box:0.1", "PGS", "dense"), ("pipe", "PGS", "dense"),
+    ("pile", "Newton", "sparse"), ("pipe:free_rocks=true", "Newton", "sparse")])
+def test_auto_solver_and_jacobian_change_only_where_obstacle_pieces_are_free(paper, obstacle, solver,
+                                                                              jacobian):
     import mujoco
 
     from sim.mjcf import compile_model, scene_spec
     from sim.obstacles import parse_obstacle
     spec, _ = scene_spec(paper, obstacle=None if obstacle is None else parse_obstacle(obstacle),
                          rng=np.random.default_rng(0))
-    assert compile_model(spec).opt.solver == getattr(mujoco.mjtSolver, f"mjSOL_{solver.upper()}")
+    model = compile_model(spec)
+    assert model.opt.solver == getattr(mujoco.mjtSolver, f"mjSOL_{solver.upper()}")
+    assert model.opt.jacobian == getattr(mujoco.mjtJacobian, f"mjJAC_{jacobian.upper()}")
+
+
+def test_dense_and_sparse_jacobians_differ_only_by_rounding(paper):
+    from sim.mjcf import SimSettings
+    from sim.obstacles import Box
+    dense = run_trial(TrialConfig(paper, Box(height=0.1), controller="feedback", cycles=0.5))
+    sparse = run_trial(TrialConfig(paper, Box(height=0.1), controller="feedback", cycles=0.5,
+                                   settings=SimSettings(jacobian="sparse")))
+    assert np.allclose(dense.series.head, sparse.series.head, rtol=0, atol=1e-9)
 
 
 def test_auto_solver_is_bit_identical_to_pgs_without_free_pieces(paper):
