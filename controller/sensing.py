@@ -18,8 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import window_add
-
 __all__ = ["SensingConfig", "antenna_hit", "foot_contact", "DutyFactorTracker"]
 
 
@@ -68,6 +66,8 @@ class DutyFactorTracker:
     def __init__(self, n_segments: int, config: SensingConfig = SensingConfig()):
         self.n_segments = n_segments
         self.config = config
+        from ._kernels import window_add       # numba loads with the first tracker, not with
+        self._window_add = window_add           # controller.sensing (the CLI parser imports it)
         self.reset()
 
     def reset(self) -> None:
@@ -87,7 +87,7 @@ class DutyFactorTracker:
             self._start = phase
         if self._ring[1] == self._phases.size:
             self._grow()
-        self._duty = window_add(self._phases, self._weights, self._contacts, self._ring, self._totals,
+        self._duty = self._window_add(self._phases, self._weights, self._contacts, self._ring, self._totals,
                                 self._sum, contact, float(phase), self.config.window)
 
     def _grow(self) -> None:
