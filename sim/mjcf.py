@@ -91,7 +91,8 @@ class SimSettings:
     """MuJoCo constraint solver: "auto" (default), "PGS", "CG" or "Newton". "auto" takes
     PGS for the robot alone or with fixed obstacles and Newton for a scene with free
     obstacle pieces (the shifting pile, free rocks). Measured with MuJoCo 4.1 on the 15 cm
-    box the two cost the same per step (155 vs 145 us); PGS walks the same trajectory
+    box, with the dense Jacobian, PGS is 1.4 times faster (11.4 vs 8.0 x real time over
+    14 cycles; with the sparse one they cost the same); PGS walks the same trajectory
     (tested: flat-ground displacement within 1 cm of Newton's). On the pile, whose
     stacked condim-6 pieces PGS does not converge on within its 100 iterations, Newton
     needs 3 to 5 and runs the trial 4 times faster (``python benchmarks/bench_solver.py``)."""
@@ -99,8 +100,9 @@ class SimSettings:
     """Constraint Jacobian storage: "auto" (default), "dense" or "sparse". "auto" takes
     dense where "auto" takes PGS (MuJoCo's own rule switches at nv 60, and the robot has
     nv 66) and sparse where obstacle pieces are free (each adds 6 dof). Dense runs the
-    robot's step 11 % faster (86 vs 96 us on the 15 cm box, 2026-12-18); the two differ
-    only by rounding (1e-13 m after 18 s of the same trial)."""
+    robot's step 11 % faster (109 vs 123 us on the 15 cm box, 6 cycles, 2026-12-18) and
+    35 % slower on the pile's 192 dof; the two differ only by rounding (1e-13 m after
+    18 s of the same trial)."""
     solref_timeconst: float = 0.01
     kp: float = 20.0
     """Servo stiffness, N m / rad."""
