@@ -87,8 +87,8 @@ class DutyFactorTracker:
             self._start = phase
         if self._ring[1] == self._phases.size:
             self._grow()
-        self._duty = self._window_add(self._phases, self._weights, self._contacts, self._ring, self._totals,
-                                self._sum, contact, float(phase), self.config.window)
+        self._duty = self._window_add(self._phases, self._weights, self._contacts, self._ring,
+                                      self._totals, self._sum, contact, float(phase), self.config.window)
 
     def _grow(self) -> None:
         order = (self._ring[0] + np.arange(self._ring[1])) % self._phases.size   # oldest first
