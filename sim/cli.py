@@ -65,7 +65,9 @@ controllers (--controller):
 
 outcomes:
   success   the head fully passed the far side (the head joint beyond the obstacle's
-            far edge), with the time it happened; the trial stops there
+            far edge, over the obstacle), with the time it happened; the trial stops there
+  detour    the head passed the far edge beside the obstacle: the robot walked around it,
+            a failure to climb; the trial stops there
   stuck     no success, and the robot's centre advanced less than 1 cm over the last cycle
   timeout   no success, but still moving at the end
   diverged  the simulation broke down (NaN, a MuJoCo warning, runaway motion); not a
@@ -357,6 +359,7 @@ def _format(s: dict) -> str:
         if s["time_to_success_s"] is not None else "success",
         "stuck": "stuck (the centre advanced < 1 cm over the last gait cycle)",
         "timeout": "timeout (no success, still moving at the end)",
+        "detour": f"detour ({s['reason']}): walked around, not over",
         "diverged": f"diverged ({s['reason'] or 'simulation broke down'}): not a result",
         "walked": "walked (flat ground)",
     }.get(s["outcome"], s["outcome"])

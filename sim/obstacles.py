@@ -79,6 +79,8 @@ class ObstacleInfo:
     ``far_x``: x of the far side the head must pass for success; ``top_height``: height (m
     above the ground) of the highest point the robot climbs over (the pile: its nominal
     top before settling; the pipe: the highest rock top, not the pipe's roof);
+    ``half_width``: the obstacle's extent to either side of ``y = 0``, m (a head that
+    passes ``far_x`` farther out than this went around the obstacle, not over it);
     ``geoms``/``bodies``/``joints``: the names added (bodies and joints only for free
     pieces); ``details``: obstacle-specific geometry (see each class).
     """
@@ -88,6 +90,7 @@ class ObstacleInfo:
     near_x: float
     far_x: float
     top_height: float
+    half_width: float
     geoms: list[str] = dataclasses.field(default_factory=list)
     bodies: list[str] = dataclasses.field(default_factory=list)
     joints: list[str] = dataclasses.field(default_factory=list)
@@ -408,7 +411,7 @@ class Box(_Obstacle):
         b.geom("block", type=mujoco.mjtGeom.mjGEOM_BOX, friction=self.friction, rgba=_WOOD,
                size=[self.length / 2, self.width / 2, self.height / 2],
                pos=[x0 + self.length / 2, 0.0, self.height / 2])
-        return ObstacleInfo(b.prefix, self.kind, x0, x0 + self.length, self.height,
+        return ObstacleInfo(b.prefix, self.kind, x0, x0 + self.length, self.height, self.width / 2,
                             details={"length": self.length, "width": self.width})
 
 
@@ -479,9 +482,10 @@ class BundledCylinders(_Obstacle):
                        size=[d / 2, self.tube_length / 2, 0.0], quat=_ROT_Z_TO_Y,
                        pos=[x0 + d / 2 + k * d / 2 + j * d, 0.0, d / 2 + k * pitch])
         top = self.stack_top(n, d)
-        return ObstacleInfo(b.prefix, self.kind, x0, x0 + self.base_tubes * d, top, details={
-            "layers": counts, "layer_tops": [self.stack_top(k + 1, d) for k in range(n)],
-            "flank_deg": 60.0, "tube_length": self.tube_length})
+        return ObstacleInfo(b.prefix, self.kind, x0, x0 + self.base_tubes * d, top, self.tube_length / 2,
+                            details={"layers": counts,
+                                     "layer_tops": [self.stack_top(k + 1, d) for k in range(n)],
+                                     "flank_deg": 60.0, "tube_length": self.tube_length})
 
 
 @dataclass(frozen=True)
@@ -550,7 +554,7 @@ class TwoBoxes(_Obstacle):
                            pos=[near + off, 0.0, h - self.beam_thickness / 2])
             boxes.append({"near_x": near, "far_x": near + self.length, "height": h})
         return ObstacleInfo(b.prefix, self.kind, x0, boxes[1]["far_x"],
-                            max(self.first, self.second), details={"boxes": boxes})
+                            max(self.first, self.second), self.width / 2, details={"boxes": boxes})
 
 
 @dataclass(frozen=True)
@@ -714,7 +718,7 @@ class CylinderPile(_Obstacle):
             masses.append(self.density * math.pi * r * r * p.length)
         per_layer = [sum(p.layer == k for p in self.layout) for k in range(2)]
         top = self.diameter * (2 if per_layer[1] else 1)
-        return ObstacleInfo(b.prefix, self.kind, x0, x0 + self.length, top, details={
+        return ObstacleInfo(b.prefix, self.kind, x0, x0 + self.length, top, self.width / 2, details={
             "pieces": len(self.layout), "pieces_per_layer": per_layer, "masses": masses,
             "footprint": (x0, x0 + self.length, -self.width / 2, self.width / 2)})
 
@@ -837,7 +841,7 @@ class PipeWithRocks(_Obstacle):
                 b.geom(f"rock_{i}", type=gtype, friction=self.rock_friction, rgba=_ROCK,
                        size=size, pos=pos, quat=quat)
         top = max([r.top for r in self.layout], default=t)
-        return ObstacleInfo(b.prefix, self.kind, x0, x0 + L, top, details={
+        return ObstacleInfo(b.prefix, self.kind, x0, x0 + L, top, R + self.thickness, details={
             "axis_z": zc, "inner_radius": R, "floor_z": t,
             "ceiling_z": zc + R if self.full else None, "staves": k,
             "rocks": [r._replace(x=x0 + r.x) for r in self.layout]})

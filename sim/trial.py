@@ -4,9 +4,13 @@ The robot starts with its antenna tip 5 cm before the obstacle's near face (the 
 at x = 0, the robot walking toward +x), optionally shifted and turned by small random
 amounts, and runs a controller for ``cycles`` gait cycles (3 s each). Success: the head
 fully passes the far side, i.e. the head joint (the rear end of the head segment) is
-beyond the obstacle's far edge. Outcomes:
+beyond the obstacle's far edge, over the obstacle (within its ``half_width`` of the
+centre line). Outcomes:
 
 * ``"success"``, with the time it happened;
+* ``"detour"``: the head passed the far edge beside the obstacle: the robot turned and
+  walked around it (the trial ends there; a failure to climb, with the reason saying
+  where the head passed);
 * ``"stuck"``: no success, and the robot's centre advanced less than 1 cm over the last
   gait cycle;
 * ``"timeout"``: no success but still moving at the end;
@@ -104,13 +108,20 @@ class TrialResult:
     top_height: float | None
     reason: str = ""
     versions: dict = field(default_factory=dict)
+    half_width: float | None = None
+    """The obstacle's extent to either side of the centre line, m (None: flat ground)."""
 
     @property
     def success(self) -> bool:
         return self.outcome == "success"
 
     def head_past_far_edge(self) -> bool:
-        return self.far_x is not None and bool(np.any(self.series.head[:, 0] > self.far_x))
+        """True if the head joint got beyond the far edge over the obstacle (a head that
+        passed beside it, a ``"detour"``, does not count)."""
+        if self.far_x is None:
+            return False
+        head = self.series.head
+        return bool(np.any((head[:, 0] > self.far_x) & (np.abs(head[:, 1]) <= self.half_width)))
 
     def max_head_height(self) -> float:
         return float(self.series.head[:, 2].max())
@@ -166,13 +177,14 @@ class TrialWorld:
         self.steps_per_tick, self.ticks = control_ticks(config, model.opt.timestep)
         self.far_x = None if info is None else info.far_x
         self.top_height = None if info is None else info.top_height
+        self.half_width = None if info is None else info.half_width
         self._head_site = model.site("head_joint").id
         self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
         self.times: list[float] = []
         self.heads: list[np.ndarray] = []
         self.centres: list[np.ndarray] = []
         self.outcome: str | None = None
-        """``"success"`` or ``"diverged"`` once the trial has ended early, else None."""
+        """``"success"``, ``"detour"`` or ``"diverged"`` once the trial has ended early, else None."""
         self.reason = ""
         self.time_to_success: float | None = None
         if int(np.sum(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)) > 1:
@@ -182,7 +194,7 @@ class TrialWorld:
 
     def step(self) -> bool:
         """One control tick of physics with the actuators' current targets; logs the
-        head and centre; True once the trial has ended (success or divergence)."""
+        head and centre; True once the trial has ended (success, detour or divergence)."""
         model, data = self.model, self.data
         mujoco.mj_step(model, data, nstep=self.steps_per_tick)
         self.times.append(data.time)
@@ -192,7 +204,13 @@ class TrialWorld:
         if reason:
             self.outcome, self.reason = "diverged", reason
         elif self.far_x is not None and self.heads[-1][0] > self.far_x:
-            self.outcome, self.time_to_success = "success", data.time
+            y = float(self.heads[-1][1])
+            if abs(y) <= self.half_width:
+                self.outcome, self.time_to_success = "success", data.time
+            else:
+                self.outcome = "detour"
+                self.reason = (f"the head passed the far edge at y = {y:+.2f} m, beside the obstacle "
+                               f"(it spans y = +-{self.half_width:.2f} m)")
         return self.outcome is not None
 
     def series(self) -> TimeSeries:
@@ -200,8 +218,8 @@ class TrialWorld:
                           np.array(self.centres).reshape(-1, 3))
 
     def final_outcome(self) -> str:
-        """The outcome: success or diverged if the trial ended early; else walked (flat
-        ground), stuck (the centre moved under 1 cm in the last gait cycle) or timeout."""
+        """The outcome: success, detour or diverged if the trial ended early; else walked
+        (flat ground), stuck (the centre moved under 1 cm in the last gait cycle) or timeout."""
         if self.outcome is not None:
             return self.outcome
         if self.config.obstacle is None:
@@ -219,7 +237,8 @@ class TrialWorld:
         return TrialResult(config=self.config, outcome=self.final_outcome(),
                            time_to_success=self.time_to_success, series=self.series(), log=log,
                            far_x=self.far_x, top_height=self.top_height, reason=self.reason,
-                           versions={"climbcap": __version__, "mujoco": mujoco.__version__})
+                           versions={"climbcap": __version__, "mujoco": mujoco.__version__},
+                           half_width=self.half_width)
 
 
 def run_trial(config: TrialConfig, observer=None) -> TrialResult:

@@ -169,3 +169,28 @@ def test_a_settled_pile_sleeps_but_the_robot_never_does(paper):
     settle(model, data, 1.5)
     root = model.body("segment_1").id
     assert data.body_awake[root] and data.nbody_awake < model.nbody - 1    # pieces asleep
+
+
+@pytest.mark.parametrize("ahead, beside, outcome", [(1.2, 0.0, "success"), (0.05, 0.9, "detour")])
+def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, ahead, beside, outcome):
+    """A robot that walks around the box (its head past the far edge but outside the box's
+    width) is a detour, not a climb. The robot is moved there, whole, and stepped once."""
+    import mujoco
+
+    from sim.obstacles import Box
+    from sim.trial import TrialWorld
+    world = TrialWorld(TrialConfig(paper, Box(height=0.15, width=1.2), controller="open-loop", cycles=1))
+    model, data = world.model, world.data
+    assert world.half_width == pytest.approx(0.6)
+    root = int(np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
+    adr = model.jnt_qposadr[root]
+    head = data.site_xpos[model.site("head_joint").id]
+    data.qpos[adr] += world.far_x + ahead - head[0]
+    data.qpos[adr + 1] += world.half_width + beside if beside else 0.0
+    mujoco.mj_forward(model, data)
+    assert world.step()                                     # the trial ends at once
+    result = world.result(log=None)
+    assert result.outcome == outcome
+    assert result.head_past_far_edge() is (outcome == "success")
+    if outcome == "detour":
+        assert "beside the obstacle" in result.reason and result.time_to_success is None
