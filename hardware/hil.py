@@ -57,7 +57,8 @@ class SimPhysics:
         self.model, self.data, self.plant = world.model, world.data, world.plant
         self.ticks, self.far_x = world.ticks, world.far_x
         self.plant.sensors.read(self.data)  # compiles the sensor kernel now, not inside a bus reply
-        self._qvel = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in self.plant.layout.names])
+        self._qvel = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in self.plant.layout.names],
+                              dtype=np.intp)   # intp: no index conversion per read
         a = robot.arrays()
         self._dir, self._zero = a["direction"].astype(float), a["zero"].astype(float)
         self._ids = list(robot.ids)
