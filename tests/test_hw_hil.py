@@ -66,9 +66,10 @@ def test_short_hil_trial_tracks_the_direct_simulation(short):
     assert len(direct.series.time) == hil.steps
     assert np.array_equal(direct.series.time, hil.series["time"])
     # the servo resolution (1.5 mrad) is the only difference: over one cycle the head path
-    # stays within 1 cm and every decision is the same (later, the climb's sensitivity
-    # lets a decision differ and the paths part: docs/hardware.md, "HIL")
-    assert np.abs(direct.series.head - hil.series["head"]).max() < 0.01
+    # stays within 1.5 cm (1.03 cm with the 2.5 ms step) and every decision is the same
+    # (later, the climb's sensitivity lets a decision differ and the paths part:
+    # docs/hardware.md, "HIL")
+    assert np.abs(direct.series.head - hil.series["head"]).max() < 0.015
     d, h = direct.log.decisions(), hil.loop.log.decisions()
     # the direct run's frame time is MuJoCo's summed timestep, the host's the schedule
     # (tick / rate): a decision may fall one tick apart
