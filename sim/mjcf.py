@@ -98,9 +98,9 @@ class SimSettings:
     box, with the dense Jacobian and the 2.5 ms step, PGS is 1.5 times faster (12.0 vs
     8.0 x real time over 14 cycles; with the sparse one they cost the same at 2 ms); PGS
     walks the same trajectory (tested: flat-ground displacement within 1 cm of Newton's).
-    On the pile, whose
-    stacked condim-6 pieces PGS does not converge on within its 100 iterations, Newton
-    needs 3 to 5 and runs the trial 3.9 times faster (``python benchmarks/bench_solver.py``)."""
+    On the pile, whose stacked condim-6 pieces PGS does not converge on within its 100
+    iterations, Newton needs 3 to 5 and runs the trial 3.9 times faster
+    (``python benchmarks/bench_solver.py``)."""
     jacobian: str = "auto"
     """Constraint Jacobian storage: "auto" (default), "dense" or "sparse". "auto" takes
     dense where "auto" takes PGS (MuJoCo's own rule switches at nv 60, and the robot has

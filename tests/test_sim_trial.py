@@ -171,8 +171,8 @@ def test_a_settled_pile_sleeps_but_the_robot_never_does(paper):
     assert data.body_awake[root] and data.nbody_awake < model.nbody - 1    # pieces asleep
 
 
-@pytest.mark.parametrize("ahead, beside, outcome", [(1.2, 0.0, "success"), (0.05, 0.9, "detour")])
-def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, ahead, beside, outcome):
+@pytest.mark.parametrize("ahead, sideways, outcome", [(1.2, 0.0, "success"), (0.05, 1.5, "detour")])
+def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, ahead, sideways, outcome):
     """A robot that walks around the box (its head past the far edge but outside the box's
     width) is a detour, not a climb. The robot is moved there, whole, and stepped once."""
     import mujoco
@@ -186,7 +186,7 @@ def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, 
     adr = model.jnt_qposadr[root]
     head = data.site_xpos[model.site("head_joint").id]
     data.qpos[adr] += world.far_x + ahead - head[0]
-    data.qpos[adr + 1] += world.half_width + beside if beside else 0.0
+    data.qpos[adr + 1] += sideways                         # m; the box spans y = +-0.6 m
     mujoco.mj_forward(model, data)
     assert world.step()                                     # the trial ends at once
     result = world.result(log=None)
