@@ -79,10 +79,10 @@ class SimSettings:
     """Simulation parameters (SI units)."""
 
     timestep: float = 0.0025
-    """MuJoCo's step, s. 2.5 ms runs a trial 1.2 times faster than MuJoCo's default 2 ms
-    and leaves every count of the reproduction, the limit check and the open-loop table
-    as it was at 2 ms (re-measured 2026-12-18; the 5 cm box with the vertical wave at
-    pi/9 went from 3 / 5 to 4 / 5); the contact time constant stays at least twice it."""
+    """MuJoCo's step, s. 2.5 ms runs a trial 1.2 times faster than MuJoCo's default 2 ms;
+    every count of the reproduction and of the open-loop table but one, and the preset's
+    limit at mu = 0.5, came out as at 2 ms (docs/sim_model.md, "Timestep"). The contact
+    time constant stays at least twice it."""
     impratio: float = 10.0
     noslip_iterations: int = 0
     sleep: bool = True
