@@ -209,8 +209,8 @@ class TrialWorld:
                 self.outcome, self.time_to_success = "success", data.time
             else:
                 self.outcome = "detour"
-                self.reason = (f"the head passed the far edge at y = {y:+.2f} m, beside the obstacle "
-                               f"(it spans y = +-{self.half_width:.2f} m)")
+                self.reason = (f"the head passed the far edge at y = {y:+.2f} m, beside the obstacle, "
+                               f"which spans y = +-{self.half_width:.2f} m")
         return self.outcome is not None
 
     def series(self) -> TimeSeries:
