@@ -121,7 +121,7 @@ class TrialResult:
         if self.far_x is None:
             return False
         head = self.series.head
-        return bool(np.any((head[:, 0] > self.far_x) & (np.abs(head[:, 1]) <= self.half_width)))
+        return bool(np.any((head[:, 0] > self.far_x) & _within_width(head[:, 1], self.half_width)))
 
     def max_head_height(self) -> float:
         return float(self.series.head[:, 2].max())
@@ -143,6 +143,12 @@ def control_ticks(config: TrialConfig, timestep: float) -> tuple[int, int]:
     is 30 ticks, not 31."""
     steps = max(1, int(round(1.0 / (config.control_rate * timestep))))
     return steps, int(math.ceil(round(config.cycles * config.gait.period / (steps * timestep), 9)))
+
+
+def _within_width(y, half_width):
+    """Whether lateral position(s) ``y`` (m) lie over the obstacle, not beside it: the one
+    rule behind success, detour and :meth:`TrialResult.head_past_far_edge`."""
+    return np.abs(y) <= half_width
 
 
 def _diverged(model, data) -> str:
@@ -205,7 +211,7 @@ class TrialWorld:
             self.outcome, self.reason = "diverged", reason
         elif self.far_x is not None and self.heads[-1][0] > self.far_x:
             y = float(self.heads[-1][1])
-            if abs(y) <= self.half_width:
+            if _within_width(y, self.half_width):
                 self.outcome, self.time_to_success = "success", data.time
             else:
                 self.outcome = "detour"
