@@ -74,6 +74,10 @@ outcomes:
             failure of the robot
   walked    flat ground (no obstacle to climb)
 
+On a heap of loose pieces (the pile) the summary also says when the head joint first went
+over the settled heap's top layer ("over the summit"): the paper's pile result is "reached
+the peak and exited", and an exit around a top knocked off does not show it.
+
 The summary prints cm; --json gives SI units (m, s, rad). Bad input exits with status 2
 and one line on stderr, before the trial runs."""
 
@@ -322,6 +326,8 @@ def _summary(result, obstacle_spec: str | None, wall: float, plots, video) -> di
         "obstacle": obstacle_spec,
         "top_height_m": result.top_height,
         "far_x_m": result.far_x,
+        "summit_height_m": result.summit_height,
+        "summit_time_s": result.summit_time,
         "controller": config.controller,
         "vertical_amplitude_rad": vertical,
         "cycles": config.cycles,
@@ -372,6 +378,10 @@ def _format(s: dict) -> str:
         lines.insert(1, f"  scenario         {s['scenario']} (the paper: {s['paper']}), mu {s['mu']:.3f}")
     top = f" (obstacle top {_cm(s['top_height_m'])})" if s["top_height_m"] is not None else ""
     lines.append(f"  max head height  {_cm(s['max_head_height_m'])}{top}")
+    if s["summit_height_m"] is not None:
+        when = "never" if s["summit_time_s"] is None else f"at {s['summit_time_s']:.2f} s"
+        lines.append(f"  over the summit  {when} (the settled heap's top layer, "
+                     f"{_cm(s['summit_height_m'])} high)")
     head_x = s["final_head_m"][0] if s["final_head_m"] else None
     far = f" (far edge {_cm(s['far_x_m'])})" if s["far_x_m"] is not None else ""
     lines.append(f"  final head x     {_cm(head_x)}{far}")

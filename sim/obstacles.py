@@ -82,7 +82,9 @@ class ObstacleInfo:
     ``half_width``: the obstacle's extent to either side of ``y = 0``, m (a head that
     passes ``far_x`` farther out than this went around the obstacle, not over it);
     ``geoms``/``bodies``/``joints``: the names added (bodies and joints only for free
-    pieces); ``details``: obstacle-specific geometry (see each class).
+    pieces); ``heap``: the loose cylinder geoms whose settled top is the obstacle's peak
+    (the pile; :class:`sim.summit.Summit`), empty where the peak is fixed; ``details``:
+    obstacle-specific geometry (see each class).
     """
 
     name: str
@@ -94,6 +96,7 @@ class ObstacleInfo:
     geoms: list[str] = dataclasses.field(default_factory=list)
     bodies: list[str] = dataclasses.field(default_factory=list)
     joints: list[str] = dataclasses.field(default_factory=list)
+    heap: list[str] = dataclasses.field(default_factory=list)
     details: dict = dataclasses.field(default_factory=dict)
 
     @property
@@ -192,6 +195,8 @@ class _Obstacle:
 
     kind: ClassVar[str] = ""
     _random_layout: ClassVar[bool] = False
+    _loose_heap: ClassVar[bool] = False
+    """Its geoms are loose cylinders whose settled top is its peak (ObstacleInfo.heap)."""
 
     # ---------------------------------------------------------------- validation
     def _err(self, name: str, message: str, value=None) -> ObstacleError:
@@ -314,6 +319,8 @@ class _Obstacle:
         b = _Builder(spec, f"{PREFIX}/{name or self.kind}", solref)
         info = self._build(b, float(x0))
         info.geoms, info.bodies, info.joints = b.geoms, b.bodies, b.joints
+        if self._loose_heap:
+            info.heap = list(b.geoms)
         return info
 
     def _build(self, b: "_Builder", x0: float) -> ObstacleInfo:  # pragma: no cover
@@ -591,6 +598,7 @@ class CylinderPile(_Obstacle):
 
     kind: ClassVar[str] = "pile"
     _random_layout: ClassVar[bool] = True
+    _loose_heap: ClassVar[bool] = True
 
     width: Value = _num(0.6)
     length: Value = _num(0.6)

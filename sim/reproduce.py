@@ -8,7 +8,10 @@ longest trials first, so both workers stay busy to the end. Every finished trial
 committed to ``OUT/reproduce.db`` at once, so an interrupted reproduction resumes where
 it stopped. The table (``OUT/reproduce.md``, ``OUT/reproduce.json``) gives per scenario
 the paper's result, the simulated successes with a Wilson 95 % interval, the mean time
-to cross, and the failure modes (outcome counts). Plots: ``OUT/fig9_displacement.png``
+to cross, and the failure modes (outcome counts). Where the paper's success asks for the
+peak of a heap (the pile), a trial succeeds only if its head also went over the settled
+summit (:mod:`sim.summit`); an exit that never did counts as ``exit, not over the
+summit``. Plots: ``OUT/fig9_displacement.png``
 (forward displacement vs time of every box and bundled-cylinder trial, feedback and open
 loop, as the paper's Fig. 9B) and ``OUT/fig8_box15.png`` (the decision log of one 15 cm
 box trial, as Fig. 8).
@@ -117,10 +120,11 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
         for s, plan in zip(chosen, plans):
             rows = [store.row(k) for k in plan.keys]
             rows = [r for r in rows if r is not None]
-            wins = [r for r in rows if r["success"]]
             outcomes: dict[str, int] = {}
             for r in rows:
-                outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+                mode = _mode(s, r)
+                outcomes[mode] = outcomes.get(mode, 0) + 1
+            wins = [r for r in rows if _mode(s, r) == "success"]
             times = [r["time_to_success"] for r in wins if r["time_to_success"] is not None]
             results.append(ScenarioResult(
                 s.name, s.description, s.paper, s.paper_successes, len(rows), len(wins),
@@ -134,6 +138,13 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     result.files["markdown"].write_text("# Reproduction: paper vs simulation\n\n" + result.markdown() + "\n")
     result.files["json"].write_text(json.dumps(result.as_dict(), indent=2) + "\n")
     return result
+
+
+def _mode(scenario, row: dict) -> str:
+    """A trial's outcome as the scenario's paper result reads it."""
+    if row["outcome"] == "success" and scenario.needs_summit and row.get("summit_time") is None:
+        return "exit, not over the summit"
+    return row["outcome"]
 
 
 def _plots(store, results, out: Path) -> dict[str, Path]:

@@ -46,6 +46,9 @@ class Scenario:
     vertical_amplitude: float | None = None
     """A_v for this experiment (None: the gait's own)."""
     description: str = ""
+    needs_summit: bool = False
+    """The paper's success also asks that the head went over the heap's summit first
+    (the pile: "reached the peak and exited"); see :mod:`sim.summit`."""
 
     def trial(self, design, gait, seed: int = 0, *, randomize: bool = False, settings=None):
         """The :class:`sim.trial.TrialConfig` of this scenario for ``seed``. ``randomize``
@@ -81,7 +84,8 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
              description="feedback controller, boxes of 15 and 13 cm 0.5 m apart with metal beams, 150 s"),
     Scenario("pile", "pile", "feedback", 50, "reaches the peak and exits (5 / 5)", (5, 5),
              description="feedback controller, pile of shifting 9 cm cylinders 5-15 cm long, "
-                         "60 x 60 cm, up to 20 cm, 150 s"),
+                         "60 x 60 cm, up to 20 cm, 150 s; success: the head over the settled top "
+                         "layer, then out", needs_summit=True),
     Scenario("pipe", "pipe", "feedback", 80.0 / 3.0, "traversed in 80 s", None,
              description="feedback controller, 3 m pipe of 0.2 m radius with robot-sized rocks, 80 s"),
     Scenario("open-loop-box-5", "box:0.05", "open-loop-flat", 10, "passes", None, 0.0,

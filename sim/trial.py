@@ -18,6 +18,11 @@ centre line). Outcomes:
   root speed above 5 m/s or spin above 60 rad/s), kept apart from real failures;
 * ``"walked"``: no obstacle (flat ground).
 
+A heap of loose pieces (the pile) also has a summit (:class:`sim.summit.Summit`, found
+once the heap has settled): the result records when the head joint first went over it
+(``summit_time``), so that "reached the peak and exited" can be told from an exit around
+the top.
+
 The controller runs at ``control_rate`` Hz; between its updates MuJoCo steps at its own
 timestep. A scene with free obstacle pieces (a pile) first settles for
 :data:`SETTLE_TIME` with the robot standing, and the clock restarts at 0. Every control
@@ -41,6 +46,7 @@ from controller import make_controller
 from .mjcf import SimSettings, compile_model, scene_spec
 from .obstacles import settle
 from .plant import SimPlant
+from .summit import Summit
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller", "CONTROLLERS"]
 
@@ -110,6 +116,10 @@ class TrialResult:
     versions: dict = field(default_factory=dict)
     half_width: float | None = None
     """The obstacle's extent to either side of the centre line, m (None: flat ground)."""
+    summit_height: float | None = None
+    """The settled heap's highest point above the ground, m (None: no loose heap)."""
+    summit_time: float | None = None
+    """When the head joint first went over the heap's summit, s (None: never, or no heap)."""
 
     @property
     def success(self) -> bool:
@@ -122,6 +132,10 @@ class TrialResult:
             return False
         head = self.series.head
         return bool(np.any((head[:, 0] > self.far_x) & _within_width(head[:, 1], self.half_width)))
+
+    def reached_summit(self) -> bool:
+        """True if the head joint went over the summit of a loose heap (see module docs)."""
+        return self.summit_time is not None
 
     def max_head_height(self) -> float:
         return float(self.series.head[:, 2].max())
@@ -193,10 +207,12 @@ class TrialWorld:
         """``"success"``, ``"detour"`` or ``"diverged"`` once the trial has ended early, else None."""
         self.reason = ""
         self.time_to_success: float | None = None
+        self.summit_time: float | None = None
         if int(np.sum(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)) > 1:
             settle(model, data, SETTLE_TIME)     # free obstacle pieces come to rest first
             data.time = 0.0
         mujoco.mj_forward(model, data)
+        self.summit = Summit.of_cylinders(model, data, info.heap) if info is not None and info.heap else None
 
     def step(self) -> bool:
         """One control tick of physics with the actuators' current targets; logs the
@@ -206,6 +222,9 @@ class TrialWorld:
         self.times.append(data.time)
         self.heads.append(data.site_xpos[self._head_site].copy())
         self.centres.append(data.xpos[self._segments].mean(axis=0))
+        if self.summit is not None and self.summit_time is None \
+                and self.summit.under(data, self.heads[-1]) is not None:
+            self.summit_time = data.time
         reason = _diverged(model, data)
         if reason:
             self.outcome, self.reason = "diverged", reason
@@ -244,7 +263,8 @@ class TrialWorld:
                            time_to_success=self.time_to_success, series=self.series(), log=log,
                            far_x=self.far_x, top_height=self.top_height, reason=self.reason,
                            versions={"climbcap": __version__, "mujoco": mujoco.__version__},
-                           half_width=self.half_width)
+                           half_width=self.half_width, summit_time=self.summit_time,
+                           summit_height=None if self.summit is None else self.summit.height)
 
 
 def run_trial(config: TrialConfig, observer=None) -> TrialResult:

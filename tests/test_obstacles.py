@@ -18,6 +18,7 @@ from sim.distributions import (Choice, Normal, Uniform, as_generator, format_val
 from sim.obstacles import (OBSTACLES, Box, BundledCylinders, CylinderPile, ObstacleError,
                            ObstacleInfo, PipeWithRocks, TwoBoxes, obstacle_bounds,
                            parse_obstacle, settle)
+from sim.summit import Summit
 
 X0 = 0.3
 SQRT3_2 = math.sqrt(3.0) / 2.0
@@ -252,6 +253,70 @@ def test_pile_count_and_validation():
     assert {p.layer for p in single.layout} == {0}
     with pytest.raises(ObstacleError, match="call .resolve"):
         CylinderPile().add_to(mujoco.MjSpec(), 0.0)
+
+
+# ------------------------------------------------------------------ the pile's summit
+
+def _tops(model, data, names):
+    return np.array([obstacle_bounds(model, data, ObstacleInfo("p", "pile", 0, 0, 0, 0, geoms=[n]))[1][2]
+                     for n in names])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_pile_summit_is_its_settled_top_layer(seed):
+    _, model, data, info = scene(CylinderPile(), rng=seed)
+    assert info.heap == info.geoms and len(info.heap) == len(info.bodies)
+    settle(model, data, 1.0)
+    summit = Summit.of_cylinders(model, data, info.heap)
+    tops = _tops(model, data, info.heap)
+    assert summit.height == pytest.approx(tops.max(), abs=1e-9)
+    names = {model.geom(int(g)).name for g in summit.geoms}
+    r = CylinderPile().diameter / 2
+    for name, top in zip(info.heap, tops):
+        assert (name in names) == (top >= summit.height - r)
+    layers = {f"{info.name}/piece_{i}": p.layer for i, p in enumerate(CylinderPile().resolve(seed).layout)}
+    assert {layers[n] for n in names} == {1}            # the bridges, none of the bottom layer
+    for box in ("box:0.15", "pipe"):
+        assert scene(parse_obstacle(box))[3].heap == []  # fixed tops: no heap
+
+
+def test_a_point_is_over_a_summit_piece_only_within_its_length_and_radius_and_above_it():
+    _, model, data, info = scene(CylinderPile(), rng=0)
+    settle(model, data, 1.0)
+    summit = Summit.of_cylinders(model, data, info.heap)
+    g = int(summit.geoms[0])
+    c, u = data.geom_xpos[g].copy(), data.geom_xmat[g].reshape(3, 3)[:, 2].copy()
+    r, half = summit.radius[0], summit.half_length[0]
+    side = np.cross([0.0, 0.0, 1.0], u)
+    side /= np.linalg.norm(side)
+    up = np.array([0.0, 0.0, 1.0])
+    assert summit.under(data, c + (r + 0.06) * up) == 0
+    assert summit.under(data, c + 0.99 * half * u + 0.01 * up) == 0
+    assert summit.under(data, c + 0.99 * r * side + 0.01 * up) == 0
+    assert summit.under(data, c + 1.01 * half * u + 0.01 * up) is None
+    assert summit.under(data, c + 1.01 * r * side + 0.01 * up) is None
+    assert summit.under(data, c - 0.01 * up) is None
+
+
+def test_a_summit_piece_knocked_off_the_heap_no_longer_counts():
+    _, model, data, info = scene(CylinderPile(), rng=0)
+    settle(model, data, 1.0)
+    summit = Summit.of_cylinders(model, data, info.heap)
+    first, second = (int(g) for g in summit.geoms[:2])
+    assert summit.under(data, data.geom_xpos[first] + [0.0, 0.0, 0.06]) == 0
+    qpos = model.jnt_qposadr[model.body_jntadr[model.geom_bodyid[first]]]
+    data.qpos[qpos:qpos + 3] = [X0 + 1.0, 0.0, summit.radius[0]]     # on the ground, past the heap
+    mujoco.mj_forward(model, data)
+    assert summit.under(data, data.geom_xpos[first] + [0.0, 0.0, 0.06]) is None
+    assert summit.under(data, data.geom_xpos[second] + [0.0, 0.0, 0.06]) == 1
+
+
+def test_a_summit_needs_cylinder_pieces():
+    _, model, data, info = scene(parse_obstacle("box:0.15"))
+    with pytest.raises(ValueError, match="is not a cylinder geom"):
+        Summit.of_cylinders(model, data, info.geoms)
+    with pytest.raises(ValueError, match="at least one piece"):
+        Summit.of_cylinders(model, data, [])
 
 
 # ------------------------------------------------------------------ pipe

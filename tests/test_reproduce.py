@@ -41,3 +41,16 @@ def test_bad_input_is_one_line(tmp_path, capsys, argv, needle):
     code, _, err = run(capsys, "reproduce", "--out", str(tmp_path / "x"), *argv)
     assert code == 2 and err.count("\n") == 1 and needle in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_a_pile_exit_that_never_went_over_the_summit_is_not_the_papers_success():
+    """The paper's pile result is "reached the peak and exited": the table counts an exit
+    as a success only where the head also went over the settled summit."""
+    from sim.reproduce import _mode
+    from sim.scenarios import scenario
+    pile, box = scenario("pile"), scenario("box-15")
+    assert pile.needs_summit and not box.needs_summit
+    assert _mode(pile, {"outcome": "success", "summit_time": 41.8}) == "success"
+    assert _mode(pile, {"outcome": "success", "summit_time": None}) == "exit, not over the summit"
+    assert _mode(pile, {"outcome": "timeout", "summit_time": 12.0}) == "timeout"
+    assert _mode(box, {"outcome": "success", "summit_time": None}) == "success"

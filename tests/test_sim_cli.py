@@ -100,7 +100,11 @@ def test_obstacle_height_and_kinds(capsys):
     s = _sim_json(capsys, "--obstacle", "cylinders", "--height", "0.2")
     assert s["obstacle"] == "cylinders:height=0.2" and s["top_height_m"] == pytest.approx(0.168, abs=1e-3)
     assert _sim_json(capsys, "--obstacle", "Box:length=0.3")["obstacle"] == "box:height=0.1,length=0.3"
-    assert _sim_json(capsys, "--obstacle", "pile", "--cycles", "0.1")["obstacle"] == "pile"
+    pile = _sim_json(capsys, "--obstacle", "pile", "--cycles", "0.1")
+    assert pile["obstacle"] == "pile" and pile["summit_time_s"] is None
+    assert pile["summit_height_m"] == pytest.approx(0.18, abs=0.005) and s["summit_height_m"] is None
+    code, text, _ = run(capsys, "sim", "--obstacle", "pile", "--cycles", "0.1")
+    assert code == 0 and "over the summit  never (the settled heap's top layer, 17.9" in text
 
 
 def test_plot_and_video(tmp_path, capsys):

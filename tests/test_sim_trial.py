@@ -194,3 +194,28 @@ def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, 
     assert result.head_past_far_edge() is (outcome == "success")
     if outcome == "detour":
         assert "beside the obstacle" in result.reason and result.time_to_success is None
+
+
+def test_the_summit_time_is_when_the_head_first_goes_over_the_piles_top_layer(paper):
+    """The robot, lifted whole above the settled pile with its head joint over a bridge of
+    the top layer, is over the summit after one tick; at the start it is not."""
+    import mujoco
+
+    from sim.obstacles import CylinderPile
+    from sim.trial import TrialWorld
+    world = TrialWorld(TrialConfig(paper, CylinderPile(), cycles=1))
+    model, data = world.model, world.data
+    assert world.summit.height == pytest.approx(0.18, abs=0.005)
+    assert not world.step() and world.summit_time is None          # 5 cm before the pile
+    piece = data.geom_xpos[world.summit.geoms[0]]
+    adr = model.jnt_qposadr[model.body("segment_1").jntadr[0]]
+    assert model.jnt_type[model.body("segment_1").jntadr[0]] == mujoco.mjtJoint.mjJNT_FREE
+    head = data.site_xpos[model.site("head_joint").id]
+    data.qpos[adr:adr + 3] += [piece[0] - head[0], piece[1] - head[1], world.summit.height + 0.05]
+    mujoco.mj_forward(model, data)
+    world.step()
+    result = world.result(log=None)
+    assert result.reached_summit() and result.summit_time == pytest.approx(data.time)
+    assert result.summit_height == world.summit.height
+    flat = TrialWorld(TrialConfig(paper, None, cycles=0.1))
+    assert flat.summit is None and flat.result(log=None).summit_height is None

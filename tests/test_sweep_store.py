@@ -61,6 +61,28 @@ def test_errors_have_no_series_and_can_be_replaced(tmp_path):
         assert row["outcome"] == "stuck" and row["attempt"] == 2 and store.error_keys() == set()
 
 
+def test_a_database_from_before_a_metric_existed_reads_and_takes_new_rows(tmp_path):
+    from sim.sweep import store as store_module
+    db = tmp_path / "old.db"
+    old = store_module._SCHEMA.replace("    summit_height REAL,\n    summit_time REAL,\n", "")
+    assert "summit" not in old
+    conn = sqlite3.connect(db)
+    conn.executescript(old)
+    conn.execute("INSERT INTO meta(name, value) VALUES ('schema', ?)", (store_module.SCHEMA_VERSION,))
+    conn.execute("INSERT INTO trials(key, outcome, success, grid, draws, config, versions, finished_at) "
+                 "VALUES ('old', 'success', 1, '{}', '{}', '{}', '{}', 0.0)")
+    conn.commit()
+    conn.close()
+    with ResultStore(db, create=False) as reader:
+        row = reader.row("old")
+        assert row["outcome"] == "success" and row["summit_time"] is None and row["summit_height"] is None
+    with ResultStore(db) as writer:
+        rec = _record("new")
+        rec["metrics"].update(summit_height=0.18, summit_time=41.8)
+        writer.record(rec, grid={}, draws={}, config={})
+        assert writer.row("new")["summit_time"] == 41.8 and writer.row("old")["summit_time"] is None
+
+
 def test_opening_what_is_not_a_results_database(tmp_path):
     with pytest.raises(SweepStoreError, match="no such results database"):
         ResultStore(tmp_path / "missing.db", create=False)

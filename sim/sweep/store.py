@@ -3,12 +3,15 @@
 ``results.db`` (WAL mode, ``synchronous=NORMAL``: a committed row survives the sweep
 process being killed at any point) holds the table ``trials``: the key, outcome, reason,
 the metrics (``time_to_success``, ``max_head_height``, ``speed_bl_per_cycle``,
-``final_head_x``, ``far_x``, ``top_height``, ``sim_time``, ``ticks``, ``wall_time``), the
+``final_head_x``, ``far_x``, ``top_height``, ``summit_height``, ``summit_time``,
+``sim_time``, ``ticks``, ``wall_time``), the
 trial's grid values and draws (JSON), its full configuration and versions (JSON), the
 path of its time series (relative to the database's folder), the run that recorded it,
 ``attempt`` (how many times the key was recorded: 1 unless a finished trial ran again)
 and ``retries`` (resubmissions after a crashed worker). The table ``runs`` has one row per
-``climbcap sweep`` invocation (the spec, the engine, counts, times).
+``climbcap sweep`` invocation (the spec, the engine, counts, times). A database written
+before a metric existed gets its column (empty for the old rows) when a sweep opens it;
+readers see such a column as empty.
 
 Time series go to ``<db>.series/<key>.npz`` (compressed: ``time`` (T,), ``head`` (T, 3),
 ``centre`` (T, 3)), written to a temporary file and renamed before the row is committed,
@@ -32,7 +35,7 @@ __all__ = ["ResultStore", "SweepStoreError", "METRICS", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = "1"
 METRICS = ("time_to_success", "max_head_height", "speed_bl_per_cycle", "final_head_x", "far_x",
-           "top_height", "sim_time", "ticks", "wall_time")
+           "top_height", "summit_height", "summit_time", "sim_time", "ticks", "wall_time")
 _JSON = ("grid", "draws", "config", "versions")
 _COLUMNS = ("key", "outcome", "reason", "success", *METRICS, *_JSON, "series", "run", "attempt",
             "retries", "finished_at")
@@ -62,6 +65,8 @@ CREATE TABLE IF NOT EXISTS trials (
     final_head_x REAL,
     far_x REAL,
     top_height REAL,
+    summit_height REAL,
+    summit_time REAL,
     sim_time REAL,
     ticks INTEGER,
     wall_time REAL,
@@ -126,6 +131,13 @@ class ResultStore:
         if row is not None and row[0] != SCHEMA_VERSION:
             self.conn.close()
             raise SweepStoreError(self.path, f"has schema {row[0]}, this climbcap reads {SCHEMA_VERSION}")
+        have = {r[1] for r in self.conn.execute("PRAGMA table_info(trials)")}
+        missing = [k for k in METRICS if k not in have]
+        if create:
+            for k in missing:          # a database from before the metric existed
+                self.conn.execute(f"ALTER TABLE trials ADD COLUMN {k} {'INTEGER' if k == 'ticks' else 'REAL'}")
+            missing = []
+        self._select = ", ".join(f"NULL AS {k}" if k in missing else k for k in _COLUMNS)
 
     # ------------------------------------------------------------ plumbing
     def close(self) -> None:
@@ -228,7 +240,7 @@ class ResultStore:
 
     def rows(self, where: str = "", params: tuple = ()) -> list[dict]:
         """Every trial row (JSON columns parsed), in the order they were recorded."""
-        cur = self.conn.execute(f"SELECT {', '.join(_COLUMNS)} FROM trials {where} ORDER BY rowid", params)
+        cur = self.conn.execute(f"SELECT {self._select} FROM trials {where} ORDER BY rowid", params)
         out = []
         for r in cur.fetchall():
             row = dict(zip(_COLUMNS, r))

@@ -53,6 +53,8 @@ def _metrics(result) -> dict:
         "final_head_x": _finite(s.head[-1, 0]) if n else None,
         "far_x": _finite(result.far_x),
         "top_height": _finite(result.top_height),
+        "summit_height": _finite(result.summit_height),
+        "summit_time": _finite(result.summit_time),
         "sim_time": _finite(s.time[-1]) if n else 0.0,
         "ticks": int(n),
     }

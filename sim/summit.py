@@ -1,0 +1,75 @@
+"""The top of a heap of loose pieces, and whether the head went over it.
+
+The paper's pile experiment asks more than an exit: the robot must "reach the peak and
+exit". A :class:`Summit` is the set of pieces that form the heap's top once it has
+settled (every cylinder whose top lies within one radius of the highest top: for the
+two-layer pile, the bridges of its second layer that stayed up), and
+:meth:`Summit.under` tells, at any moment, whether a point (the head joint) is over one
+of them: within the piece's length along its axis, within its radius of the axis
+sideways, and above the axis. The pieces are followed as they move, and a piece counts
+only while it is still up (its top within its radius of the settled summit height): a
+bridge the robot pushes along the top still counts, one it knocks off the heap does not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+__all__ = ["Summit"]
+
+
+@dataclass(frozen=True)
+class Summit:
+    """The summit pieces of a settled heap (see module docs)."""
+
+    geoms: np.ndarray
+    """Geom ids of the summit pieces."""
+    radius: np.ndarray
+    """Their radii, m."""
+    half_length: np.ndarray
+    """Their half lengths, m."""
+    height: float
+    """The highest point of the settled heap above the ground, m."""
+
+    @classmethod
+    def of_cylinders(cls, model: mujoco.MjModel, data: mujoco.MjData, names) -> Summit:
+        """The summit of the cylinder geoms ``names`` as they lie now (call after settling,
+        with positions current). ValueError if a name is not a cylinder geom."""
+        ids = []
+        for name in names:
+            gid = model.geom(name).id
+            if model.geom_type[gid] != mujoco.mjtGeom.mjGEOM_CYLINDER:
+                raise ValueError(f"summit piece {name!r} is not a cylinder geom")
+            ids.append(gid)
+        if not ids:
+            raise ValueError("a summit needs at least one piece")
+        ids = np.array(ids, dtype=np.intp)
+        radius, half = model.geom_size[ids, 0].copy(), model.geom_size[ids, 1].copy()
+        tops = _tops(data, ids, radius, half)
+        highest = float(tops.max())
+        keep = tops >= highest - radius
+        return cls(ids[keep], radius[keep], half[keep], highest)
+
+    def under(self, data: mujoco.MjData, point) -> int | None:
+        """The index (into :attr:`geoms`) of the summit piece that ``point`` (world, m)
+        is over right now, or None."""
+        p = np.asarray(point, dtype=float)
+        centre = data.geom_xpos[self.geoms]
+        axis = data.geom_xmat[self.geoms][:, [2, 5, 8]]
+        d = p - centre
+        along = np.einsum("ij,ij->i", d, axis)
+        closest = centre + along[:, None] * axis
+        sideways = np.hypot(p[0] - closest[:, 0], p[1] - closest[:, 1])
+        up = _tops(data, self.geoms, self.radius, self.half_length) >= self.height - self.radius
+        over = up & (np.abs(along) <= self.half_length) & (sideways <= self.radius) & (p[2] > closest[:, 2])
+        hits = np.flatnonzero(over)
+        return int(hits[0]) if hits.size else None
+
+
+def _tops(data, ids, radius, half_length):
+    """Highest point of each cylinder geom ``ids`` above the ground, m."""
+    axis_z = np.abs(data.geom_xmat[ids, 8])
+    return data.geom_xpos[ids, 2] + radius * np.sqrt(np.clip(1.0 - axis_z ** 2, 0.0, 1.0)) + half_length * axis_z
