@@ -3,12 +3,15 @@
 The paper's pile experiment asks more than an exit: the robot must "reach the peak and
 exit". A :class:`Summit` is the set of pieces that form the heap's top once it has
 settled (every cylinder whose top lies within one radius of the highest top: for the
-two-layer pile, the bridges of its second layer that stayed up), and
+two-layer pile, the bridges of its second layer that stayed up; pieces lying within
+30 deg of level), and
 :meth:`Summit.under` tells, at any moment, whether a point (the head joint) is over one
 of them: within the piece's length along its axis, within its radius of the axis
 sideways, and above the axis. The pieces are followed as they move, and a piece counts
-only while it is still up (its top within its radius of the settled summit height): a
-bridge the robot pushes along the top still counts, one it knocks off the heap does not.
+only while it is still up and lying: its top within its radius of the settled summit
+height, its axis within 30 deg of level. A bridge the robot pushes along the top still
+counts; one it knocks off the heap, or that ends up standing on its end (whose top may
+be as high), does not.
 """
 
 from __future__ import annotations
@@ -19,6 +22,9 @@ import mujoco
 import numpy as np
 
 __all__ = ["Summit"]
+
+_LEVEL = 0.5
+"""Largest |axis z| of a summit piece that still counts: its axis within 30 deg of level."""
 
 
 @dataclass(frozen=True)
@@ -37,7 +43,8 @@ class Summit:
     @classmethod
     def of_cylinders(cls, model: mujoco.MjModel, data: mujoco.MjData, names) -> Summit:
         """The summit of the cylinder geoms ``names`` as they lie now (call after settling,
-        with positions current). ValueError if a name is not a cylinder geom."""
+        with positions current): the lying pieces whose top is within their radius of the
+        highest lying top. ValueError if a name is not a cylinder geom, or none lies."""
         ids = []
         for name in names:
             gid = model.geom(name).id
@@ -49,8 +56,11 @@ class Summit:
         ids = np.array(ids, dtype=np.intp)
         radius, half = model.geom_size[ids, 0].copy(), model.geom_size[ids, 1].copy()
         tops = _tops(data, ids, radius, half)
-        highest = float(tops.max())
-        keep = tops >= highest - radius
+        lying = np.abs(data.geom_xmat[ids, 8]) <= _LEVEL
+        if not lying.any():
+            raise ValueError("no piece of the heap lies within 30 deg of level")
+        highest = float(tops[lying].max())
+        keep = lying & (tops >= highest - radius)
         return cls(ids[keep], radius[keep], half[keep], highest)
 
     def under(self, data: mujoco.MjData, point) -> int | None:
@@ -64,6 +74,7 @@ class Summit:
         closest = centre + along[:, None] * axis
         sideways = np.hypot(p[0] - closest[:, 0], p[1] - closest[:, 1])
         up = _tops(data, self.geoms, self.radius, self.half_length) >= self.height - self.radius
+        up &= np.abs(axis[:, 2]) <= _LEVEL
         over = up & (np.abs(along) <= self.half_length) & (sideways <= self.radius) & (p[2] > closest[:, 2])
         hits = np.flatnonzero(over)
         return int(hits[0]) if hits.size else None

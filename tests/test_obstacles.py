@@ -311,6 +311,29 @@ def test_a_summit_piece_knocked_off_the_heap_no_longer_counts():
     assert summit.under(data, data.geom_xpos[second] + [0.0, 0.0, 0.06]) == 1
 
 
+def test_a_summit_piece_tipped_up_steeply_no_longer_counts():
+    """A bridge tilted 45 deg, its top still at the summit's height, is no longer a lying
+    piece of the top layer; at 20 deg it still is."""
+    _, model, data, info = scene(CylinderPile(), rng=0)
+    settle(model, data, 1.0)
+    summit = Summit.of_cylinders(model, data, info.heap)
+    g = int(summit.geoms[0])
+    r, half = summit.radius[0], summit.half_length[0]
+    qpos = model.jnt_qposadr[model.body_jntadr[model.geom_bodyid[g]]]
+    centre = data.geom_xpos[g].copy()
+    for tilt, counts in ((20.0, True), (45.0, False)):
+        a = math.radians(tilt)
+        axis = np.array([math.cos(a), 0.0, math.sin(a)])           # an x-axis bridge, nose up
+        quat = np.zeros(4)
+        mujoco.mju_quatZ2Vec(quat, axis)
+        data.qpos[qpos + 3:qpos + 7] = quat
+        data.qpos[qpos + 2] = summit.height - r * math.cos(a) - half * math.sin(a)   # top at the summit
+        mujoco.mj_forward(model, data)
+        c = data.geom_xpos[g]
+        assert c[:2] == pytest.approx(centre[:2], abs=1e-9)
+        assert (summit.under(data, c + [0.0, 0.0, 0.06]) == 0) is counts
+
+
 def test_a_summit_needs_cylinder_pieces():
     _, model, data, info = scene(parse_obstacle("box:0.15"))
     with pytest.raises(ValueError, match="is not a cylinder geom"):
