@@ -76,7 +76,7 @@ outcomes:
 
 On a heap of loose pieces (the pile) the summary also says when the head joint first went
 over the settled heap's top layer ("over the summit"): the paper's pile result is "reached
-the peak and exited", and an exit around a top knocked off does not show it.
+the peak and exited", and an exit after the top layer was pushed off is not that.
 
 The summary prints cm; --json gives SI units (m, s, rad). Bad input exits with status 2
 and one line on stderr, before the trial runs."""

@@ -11,7 +11,7 @@ the paper's result, the simulated successes with a Wilson 95 % interval, the mea
 to cross, and the failure modes (outcome counts). Where the paper's success asks for the
 peak of a heap (the pile), a trial succeeds only if its head also went over the settled
 summit (:mod:`sim.summit`); an exit that never did counts as ``exit, not over the
-summit``. Plots: ``OUT/fig9_displacement.png``
+summit`` (``exit, summit not recorded`` for a row from before the store kept it). Plots: ``OUT/fig9_displacement.png``
 (forward displacement vs time of every box and bundled-cylinder trial, feedback and open
 loop, as the paper's Fig. 9B) and ``OUT/fig8_box15.png`` (the decision log of one 15 cm
 box trial, as Fig. 8).
@@ -142,8 +142,11 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
 
 def _mode(scenario, row: dict) -> str:
     """A trial's outcome as the scenario's paper result reads it."""
-    if row["outcome"] == "success" and scenario.needs_summit and row.get("summit_time") is None:
-        return "exit, not over the summit"
+    if row["outcome"] == "success" and scenario.needs_summit:
+        if row.get("summit_height") is None:      # recorded before the summit was
+            return "exit, summit not recorded"
+        if row.get("summit_time") is None:
+            return "exit, not over the summit"
     return row["outcome"]
 
 

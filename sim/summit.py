@@ -1,17 +1,14 @@
 """The top of a heap of loose pieces, and whether the head went over it.
 
 The paper's pile experiment asks more than an exit: the robot must "reach the peak and
-exit". A :class:`Summit` is the set of pieces that form the heap's top once it has
-settled (every cylinder whose top lies within one radius of the highest top: for the
-two-layer pile, the bridges of its second layer that stayed up; pieces lying within
-30 deg of level), and
-:meth:`Summit.under` tells, at any moment, whether a point (the head joint) is over one
-of them: within the piece's length along its axis, within its radius of the axis
-sideways, and above the axis. The pieces are followed as they move, and a piece counts
-only while it is still up and lying: its top within its radius of the settled summit
-height, its axis within 30 deg of level. A bridge the robot pushes along the top still
-counts; one it knocks off the heap, or that ends up standing on its end (whose top may
-be as high), does not.
+exit". A :class:`Summit` is the heap's top layer once it has settled: every lying
+cylinder (axis within 30 deg of level) whose top is within its radius of the highest
+lying top; for the two-layer pile, the bridges of its second layer. :meth:`Summit.under`
+tells, at any moment, whether a point (the head joint) is over one of them: within the
+piece's length along its axis, within its radius of the axis sideways, and above the
+axis. The pieces are followed as they move, and one counts only while it still lies that
+high and that level: a bridge pushed along the top counts, one knocked off the heap or
+standing on its end (its top may be as high) does not.
 """
 
 from __future__ import annotations

@@ -50,7 +50,10 @@ def test_a_pile_exit_that_never_went_over_the_summit_is_not_the_papers_success()
     from sim.scenarios import scenario
     pile, box = scenario("pile"), scenario("box-15")
     assert pile.needs_summit and not box.needs_summit
-    assert _mode(pile, {"outcome": "success", "summit_time": 41.8}) == "success"
-    assert _mode(pile, {"outcome": "success", "summit_time": None}) == "exit, not over the summit"
-    assert _mode(pile, {"outcome": "timeout", "summit_time": 12.0}) == "timeout"
-    assert _mode(box, {"outcome": "success", "summit_time": None}) == "success"
+    heap = {"summit_height": 0.18}
+    assert _mode(pile, {"outcome": "success", "summit_time": 41.8, **heap}) == "success"
+    assert _mode(pile, {"outcome": "success", "summit_time": None, **heap}) == "exit, not over the summit"
+    assert _mode(pile, {"outcome": "timeout", "summit_time": 12.0, **heap}) == "timeout"
+    assert _mode(pile, {"outcome": "success", "summit_time": None, "summit_height": None}) == \
+        "exit, summit not recorded"                      # a row from an older store
+    assert _mode(box, {"outcome": "success", "summit_time": None, "summit_height": None}) == "success"
