@@ -61,3 +61,25 @@ def contact_counts(efc_address, exclude, geom, efc_force, foot_slot, is_antenna,
                                            int(params[0]))
     return noiseless_counts(max(antenna, 0.0), np.maximum(feet, 0.0), params[1], params[2], params[3],
                             params[4], params[5], params[6], params[7], params[8], params[9], params[10])
+
+
+@njit(cache=True)
+def summit_piece_under(point, geom_xpos, geom_xmat, geoms, radius, half_length, height, level):
+    """Index (into ``geoms``) of the first cylinder that ``point`` is over, or -1: see
+    :meth:`sim.summit.Summit.under` (a piece counts while its top is within its radius of
+    ``height`` and its |axis z| is at most ``level``)."""
+    px, py, pz = point[0], point[1], point[2]
+    for k in range(geoms.size):
+        g = geoms[k]
+        ux, uy, uz = geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]
+        cx, cy, cz = geom_xpos[g, 0], geom_xpos[g, 1], geom_xpos[g, 2]
+        r, h, tilt = radius[k], half_length[k], abs(uz)
+        if tilt > level or cz + r * np.sqrt(max(1.0 - tilt * tilt, 0.0)) + h * tilt < height - r:
+            continue
+        along = (px - cx) * ux + (py - cy) * uy + (pz - cz) * uz
+        if abs(along) > h:
+            continue
+        dx, dy = px - (cx + along * ux), py - (cy + along * uy)
+        if dx * dx + dy * dy <= r * r and pz > cz + along * uz:
+            return k
+    return -1

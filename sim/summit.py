@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from ._kernels import summit_piece_under
+
 __all__ = ["Summit"]
 
 _LEVEL = 0.5
@@ -62,19 +64,11 @@ class Summit:
 
     def under(self, data: mujoco.MjData, point) -> int | None:
         """The index (into :attr:`geoms`) of the summit piece that ``point`` (world, m)
-        is over right now, or None."""
-        p = np.asarray(point, dtype=float)
-        centre = data.geom_xpos[self.geoms]
-        axis = data.geom_xmat[self.geoms][:, [2, 5, 8]]
-        d = p - centre
-        along = np.einsum("ij,ij->i", d, axis)
-        closest = centre + along[:, None] * axis
-        sideways = np.hypot(p[0] - closest[:, 0], p[1] - closest[:, 1])
-        up = _tops(data, self.geoms, self.radius, self.half_length) >= self.height - self.radius
-        up &= np.abs(axis[:, 2]) <= _LEVEL
-        over = up & (np.abs(along) <= self.half_length) & (sideways <= self.radius) & (p[2] > closest[:, 2])
-        hits = np.flatnonzero(over)
-        return int(hits[0]) if hits.size else None
+        is over right now, or None (one compiled pass over the pieces, a few us: it runs
+        at every control tick of a pile trial)."""
+        k = summit_piece_under(np.asarray(point, dtype=float), data.geom_xpos, data.geom_xmat, self.geoms,
+                               self.radius, self.half_length, self.height, _LEVEL)
+        return None if k < 0 else int(k)
 
 
 def _tops(data, ids, radius, half_length):
