@@ -48,7 +48,15 @@ from .obstacles import settle
 from .plant import SimPlant
 from .summit import Summit
 
-__all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller", "CONTROLLERS"]
+__all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller",
+           "CONTROLLERS", "OUTCOME_RULES", "versions"]
+
+OUTCOME_RULES = 2
+"""Revision of what a trial's outcome and metrics mean. It is part of every trial's
+versions (:func:`versions`), and so of every sweep key: a stored result is never reused
+under rules it was not judged by. 1: any head past the far edge was a success; 2 (from
+2026-12-18): a head past it beside the obstacle is a ``detour``, and trials on a loose
+heap record the summit."""
 
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
@@ -149,6 +157,13 @@ class TrialResult:
         d = self.config.design
         length = d.head.length + (d.n_segments - 1) * d.body.segment_pitch
         return self.speed() / length
+
+
+def versions() -> dict:
+    """What a trial's result depends on besides its configuration: climbcap's and MuJoCo's
+    versions and the outcome rules' revision (:data:`OUTCOME_RULES`)."""
+    from climbcap import __version__
+    return {"climbcap": __version__, "mujoco": mujoco.__version__, "trial_rules": OUTCOME_RULES}
 
 
 def control_ticks(config: TrialConfig, timestep: float) -> tuple[int, int]:
@@ -258,11 +273,10 @@ class TrialWorld:
 
     def result(self, log) -> TrialResult:
         """The :class:`TrialResult`, with the controller's decision ``log``."""
-        from climbcap import __version__
         return TrialResult(config=self.config, outcome=self.final_outcome(),
                            time_to_success=self.time_to_success, series=self.series(), log=log,
                            far_x=self.far_x, top_height=self.top_height, reason=self.reason,
-                           versions={"climbcap": __version__, "mujoco": mujoco.__version__},
+                           versions=versions(),
                            half_width=self.half_width, summit_time=self.summit_time,
                            summit_height=None if self.summit is None else self.summit.height)
 

@@ -4,9 +4,10 @@ versions that ran it.
 The configuration (see :mod:`sim.sweep.spec`) holds the design as a dict
 (``dataclasses.asdict``), the gait, the obstacle spec string (None: flat ground), the
 controller, seed, cycles, start offsets, control rate and the MuJoCo settings
-(``dataclasses.asdict(SimSettings)``). The versions are climbcap's ``__version__`` and
-``mujoco.__version__``: simulation is bit-reproducible only within one MuJoCo version, so
-a new version is a new trial.
+(``dataclasses.asdict(SimSettings)``). The versions are climbcap's ``__version__``,
+``mujoco.__version__`` and the trial's outcome rules (:data:`sim.trial.OUTCOME_RULES`):
+simulation is bit-reproducible only within one MuJoCo version, and a result is judged by
+the rules of its day, so a new version or a new rule is a new trial.
 
 Canonical JSON: keys sorted, no whitespace, ASCII, tuples as lists, floats written by
 ``repr`` (exact round trip), ``-0.0`` as ``0.0``; NaN and infinities are refused.
@@ -50,8 +51,7 @@ def trial_key(config: dict, versions: dict) -> str:
 
 
 def current_versions() -> dict:
-    """``{"climbcap": ..., "mujoco": ...}`` of this process (imports MuJoCo)."""
-    import mujoco
-
-    from climbcap import __version__
-    return {"climbcap": __version__, "mujoco": mujoco.__version__}
+    """``{"climbcap": ..., "mujoco": ..., "trial_rules": ...}`` of this process
+    (:func:`sim.trial.versions`; imports MuJoCo)."""
+    from sim.trial import versions
+    return versions()
