@@ -11,10 +11,10 @@ the paper's result, the simulated successes with a Wilson 95 % interval, the mea
 to cross, and the failure modes (outcome counts). Where the paper's success asks for the
 peak of a heap (the pile), a trial succeeds only if its head also went over the settled
 summit (:mod:`sim.summit`); an exit that never did counts as ``exit, not over the
-summit`` (``exit, summit not recorded`` for a row from before the store kept it). Plots: ``OUT/fig9_displacement.png``
-(forward displacement vs time of every box and bundled-cylinder trial, feedback and open
-loop, as the paper's Fig. 9B) and ``OUT/fig8_box15.png`` (the decision log of one 15 cm
-box trial, as Fig. 8).
+summit`` (``exit, summit not recorded`` for a row from before the store kept it).
+Plots: ``OUT/fig9_displacement.png`` (forward displacement vs time of every box and
+bundled-cylinder trial, feedback and open loop, as the paper's Fig. 9B) and
+``OUT/fig8_box15.png`` (the decision log of one 15 cm box trial, as Fig. 8).
 """
 
 from __future__ import annotations
@@ -120,11 +120,11 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
         for s, plan in zip(chosen, plans):
             rows = [store.row(k) for k in plan.keys]
             rows = [r for r in rows if r is not None]
+            modes = [_mode(s, r) for r in rows]
             outcomes: dict[str, int] = {}
-            for r in rows:
-                mode = _mode(s, r)
+            for mode in modes:
                 outcomes[mode] = outcomes.get(mode, 0) + 1
-            wins = [r for r in rows if _mode(s, r) == "success"]
+            wins = [r for r, mode in zip(rows, modes) if mode == "success"]
             times = [r["time_to_success"] for r in wins if r["time_to_success"] is not None]
             results.append(ScenarioResult(
                 s.name, s.description, s.paper, s.paper_successes, len(rows), len(wins),
