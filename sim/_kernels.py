@@ -83,3 +83,35 @@ def summit_piece_under(point, geom_xpos, geom_xmat, geoms, radius, half_length, 
         if dx * dx + dy * dy <= r * r and pz > cz + along * uz:
             return k
     return -1
+
+
+@njit(cache=True)
+def state_health(qpos, qvel, warnings, root_dof, max_speed, max_spin):
+    """0 if the state is healthy; 1: a NaN or infinity in ``qpos``/``qvel``; 2: a MuJoCo
+    warning was raised (``warnings``: ``data.warning.number``); 3: the free joint at
+    ``root_dof`` moves faster than ``max_speed`` m/s or spins faster than ``max_spin``
+    rad/s. See :class:`sim.trial.TrialWorld` (one call per control tick)."""
+    total = 0.0
+    for x in qpos:
+        total += x
+    for x in qvel:
+        total += x
+    if not np.isfinite(total):
+        return 1
+    for n in warnings:
+        if n:
+            return 2
+    v = qvel[root_dof:root_dof + 6]
+    if v[0] * v[0] + v[1] * v[1] + v[2] * v[2] > max_speed * max_speed \
+            or v[3] * v[3] + v[4] * v[4] + v[5] * v[5] > max_spin * max_spin:
+        return 3
+    return 0
+
+
+@njit(cache=True)
+def mean_of_rows(array, rows):
+    """Mean of ``array[rows]`` over the rows (3,), as ``numpy.mean`` sums then divides."""
+    out = np.zeros(array.shape[1])
+    for r in rows:
+        out += array[r]
+    return out / rows.size

@@ -43,9 +43,10 @@ from climbcap.gait import PAPER_GAIT, GaitParameters
 from controller import CONTROLLER_NAMES as CONTROLLERS
 from controller import make_controller
 
-from .mjcf import SimSettings, compile_model, scene_spec
+from .mjcf import ROBOT_ROOT, SimSettings, compile_model, scene_spec
 from .obstacles import settle
 from .plant import SimPlant
+from ._kernels import mean_of_rows, state_health
 from .summit import Summit
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller",
@@ -180,15 +181,27 @@ def _within_width(y, half_width):
     return np.abs(y) <= half_width
 
 
-def _diverged(model, data) -> str:
-    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
-        return "NaN in the state"
-    for i, warning in enumerate(data.warning):
-        if warning.number:
-            return f"MuJoCo warning {mujoco.mjtWarning(i).name}"
-    if np.linalg.norm(data.qvel[:3]) > _RUNAWAY_SPEED or np.linalg.norm(data.qvel[3:6]) > _RUNAWAY_SPIN:
+class _Divergence:
+    """Why the simulation broke down, or "": a NaN or infinity in the state, a MuJoCo
+    warning (MuJoCo resets a state it cannot integrate and warns), or the robot's root
+    (its free joint's velocity at ``root_dof``) moving faster than 5 m/s or spinning
+    faster than 60 rad/s. Called at every control tick, so one compiled pass
+    (:func:`sim._kernels.state_health`) over views of ``data``'s arrays taken once
+    (MuJoCo keeps them in place)."""
+
+    def __init__(self, data: mujoco.MjData, root_dof: int):
+        self._warnings = data.warning.number
+        self._args = (data.qpos, data.qvel, self._warnings, root_dof, _RUNAWAY_SPEED, _RUNAWAY_SPIN)
+
+    def __call__(self) -> str:
+        code = state_health(*self._args)
+        if code == 0:
+            return ""
+        if code == 1:
+            return "NaN in the state"
+        if code == 2:
+            return f"MuJoCo warning {mujoco.mjtWarning(int(np.flatnonzero(self._warnings)[0])).name}"
         return "runaway motion"
-    return ""
 
 
 class TrialWorld:
@@ -214,7 +227,12 @@ class TrialWorld:
         self.top_height = None if info is None else info.top_height
         self.half_width = None if info is None else info.half_width
         self._head_site = model.site("head_joint").id
-        self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)])
+        self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)],
+                                  dtype=np.intp)
+        root_dof = int(model.jnt_dofadr[model.body(ROBOT_ROOT).jntadr[0]])   # a pile piece may come first
+        self._diverged = _Divergence(data, root_dof)
+        self._head = data.site_xpos[self._head_site]        # views, read at every tick
+        self._xpos = data.xpos
         self.times: list[float] = []
         self.heads: list[np.ndarray] = []
         self.centres: list[np.ndarray] = []
@@ -235,12 +253,12 @@ class TrialWorld:
         model, data = self.model, self.data
         mujoco.mj_step(model, data, nstep=self.steps_per_tick)
         self.times.append(data.time)
-        self.heads.append(data.site_xpos[self._head_site].copy())
-        self.centres.append(data.xpos[self._segments].mean(axis=0))
+        self.heads.append(self._head.copy())
+        self.centres.append(mean_of_rows(self._xpos, self._segments))
         if self.summit is not None and self.summit_time is None \
                 and self.summit.under(data, self.heads[-1]) is not None:
             self.summit_time = data.time
-        reason = _diverged(model, data)
+        reason = self._diverged()
         if reason:
             self.outcome, self.reason = "diverged", reason
         elif self.far_x is not None and self.heads[-1][0] > self.far_x:

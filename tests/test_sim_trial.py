@@ -219,3 +219,39 @@ def test_the_summit_time_is_when_the_head_first_goes_over_the_piles_top_layer(pa
     assert result.summit_height == world.summit.height
     flat = TrialWorld(TrialConfig(paper, None, cycles=0.1))
     assert flat.summit is None and flat.result(log=None).summit_height is None
+
+
+def _world_with_robot_root(paper, obstacle):
+    import mujoco
+
+    from sim.mjcf import ROBOT_ROOT
+    from sim.trial import TrialWorld
+    world = TrialWorld(TrialConfig(paper, obstacle, cycles=1))
+    joint = world.model.body(ROBOT_ROOT).jntadr[0]
+    assert world.model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_FREE
+    return world, int(world.model.jnt_dofadr[joint])
+
+
+@pytest.mark.parametrize("kick, reason", [((0, 0, 20.0, 0, 0, 0), "runaway motion"),
+                                          ((0, 0, 0, 0, 0, 150.0), "runaway motion"),
+                                          ((np.nan, 0, 0, 0, 0, 0), "MuJoCo warning mjWARN_BADQVEL")])
+def test_a_robot_flung_spun_or_broken_is_a_diverged_trial(paper, kick, reason):
+    """20 m/s up, 150 rad/s about the vertical, or a NaN velocity (MuJoCo resets the state
+    and warns): the trial ends at once as "diverged", with the cause."""
+    world, dof = _world_with_robot_root(paper, None)
+    world.data.qvel[dof:dof + 6] = kick
+    assert world.step()
+    result = world.result(log=None)
+    assert (result.outcome, result.reason) == ("diverged", reason)
+
+
+def test_divergence_watches_the_robot_not_the_first_free_body(paper):
+    """In the pile the robot's free joint is not the scene's first; a pile piece flung at
+    20 m/s is not the robot running away, the robot flung is."""
+    from sim.obstacles import CylinderPile
+    world, dof = _world_with_robot_root(paper, CylinderPile())
+    assert dof != 0
+    world.data.qvel[2] = 20.0                        # the first free joint: a pile piece
+    assert not world.step() and world.outcome is None
+    world.data.qvel[dof + 2] = 20.0
+    assert world.step() and (world.outcome, world.reason) == ("diverged", "runaway motion")
