@@ -15,7 +15,8 @@ centre line). Outcomes:
   gait cycle;
 * ``"timeout"``: no success but still moving at the end;
 * ``"diverged"``: the simulation broke down (a NaN, a MuJoCo warning, or runaway motion:
-  root speed above 5 m/s or spin above 60 rad/s), kept apart from real failures;
+  the robot's own root, not an obstacle piece, faster than 5 m/s or spinning faster than
+  60 rad/s), kept apart from real failures;
 * ``"walked"``: no obstacle (flat ground).
 
 A heap of loose pieces (the pile) also has a summit (:class:`sim.summit.Summit`, found
