@@ -18,13 +18,13 @@ __all__ = ["PRESETS", "preset"]
 
 _PAPER = RobotDesign(
     name="paper",
-    n_segments=6,
-    body=BodyGeometry(segment_pitch=0.185, length=0.15, width=0.08, height=0.035, joint_height=0.01),
+    n_segments=5,
+    body=BodyGeometry(segment_pitch=0.74 / 3, length=0.15, width=0.08, height=0.035, joint_height=0.01),
     head=HeadGeometry(length=0.21, box_length=0.12),
     legs=LegGeometry(setback=0.09, attach_height=0.015, length=0.08, foot_radius=0.008),
     antenna=AntennaGeometry(length=0.10),
     masses=MassDistribution(head=0.25, segment=0.12, leg=0.06, antenna=0.03, electronics=0.15,
-                            electronics_segment=2),
+                            electronics_segment=3),
     stall_torque=1.4,
     mu=0.5,
     belly_clearance=0.05,

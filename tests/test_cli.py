@@ -273,7 +273,7 @@ def test_design_validate_valid(tmp_path, capsys):
     code, out, err = _run(capsys, "design", "validate", str(path))
     assert code == 0 and err == ""
     assert out.count("\n") == 1
-    assert str(path) in out and "valid" in out and '"paper"' in out and "6 segments" in out
+    assert str(path) in out and "valid" in out and '"paper"' in out and "5 segments" in out
 
 
 def test_design_validate_partial(tmp_path, capsys):

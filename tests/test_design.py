@@ -50,8 +50,9 @@ def expect_error(dotted: str, *fragments: str):
 # ---------------------------------------------------------------- the preset itself
 def test_paper_preset_is_valid_and_consistent():
     assert PAPER.name == "paper"
-    assert PAPER.n_segments == 6
-    assert PAPER.n_legs == 12
+    assert PAPER.n_segments == 5            # the paper's duty factors D_1..D_5 (docs/paper_preset.md)
+    assert PAPER.n_legs == 10
+    assert PAPER.head.length + (PAPER.n_segments - 2) * PAPER.body.segment_pitch == pytest.approx(0.95)
     assert PAPER.head_joint_height == pytest.approx(0.06)
     # every float field is stored as float (ints are converted)
     assert isinstance(with_field(PAPER, "mu", 1).mu, float)
@@ -159,9 +160,9 @@ def test_parts_must_have_their_type(part):
 
 # ---------------------------------------------------------------- contradictions
 def test_electronics_segment_beyond_last_segment():
-    with expect_error("masses.electronics_segment", "must be <= n_segments (6)", "got 7"):
-        with_field(PAPER, "masses.electronics_segment", 7)
-    assert with_field(PAPER, "masses.electronics_segment", 6).masses.electronics_segment == 6
+    with expect_error("masses.electronics_segment", "must be <= n_segments (5)", "got 6"):
+        with_field(PAPER, "masses.electronics_segment", 6)
+    assert with_field(PAPER, "masses.electronics_segment", 5).masses.electronics_segment == 5
     with expect_error("masses.electronics_segment", "must be <= n_segments (2)", "got 3"):
         dataclasses.replace(PAPER, n_segments=2,
                             masses=dataclasses.replace(PAPER.masses, electronics_segment=3))
@@ -229,9 +230,10 @@ def test_raising_joint_height_makes_antenna_too_short():
 
 
 def test_body_box_longer_than_pitch():
+    short = with_field(PAPER, "body.segment_pitch", 0.185)
     with expect_error("body.length", "must be <= body.segment_pitch (0.185 m)", "got 0.19"):
-        with_field(PAPER, "body.length", 0.19)
-    assert with_field(PAPER, "body.length", 0.185).body.length == 0.185
+        with_field(short, "body.length", 0.19)
+    assert with_field(short, "body.length", 0.185).body.length == 0.185
 
 
 def test_body_joint_above_box():
@@ -247,8 +249,9 @@ def test_head_box_longer_than_head():
 
 
 def test_leg_setback_off_its_segment():
+    short = with_field(PAPER, "body.segment_pitch", 0.185)
     with expect_error("legs.setback", "must lie on its segment (<= 0.185 m)", "got 0.19"):
-        with_field(PAPER, "legs.setback", 0.19)
+        with_field(short, "legs.setback", 0.19)
 
 
 # ---------------------------------------------------------------- joint limits

@@ -38,22 +38,22 @@ def test_check_lists_servos_and_the_sensor_stream(emu, capsys):
                          "--board", emu.board_path, "--seconds", "0.3")
     assert code == 0, err
     lines = out.splitlines()
-    assert lines[0].startswith(f"{emu.bus_path}: 35 servos answered, models match")
-    assert "ID   7  body_pitch_2       2XL430-W250   11.1 V  ok" in out
+    assert lines[0].startswith(f"{emu.bus_path}: 29 servos answered, models match")
+    assert "ID   6  body_pitch_2       2XL430-W250   11.1 V  ok" in out
     rate = float(next(l for l in lines if "sensor board" in l).split("sensor board ")[1].split()[0])
     assert 150 < rate < 250          # the emulated board sends 200 frames/s
     assert emu.all_torque_off()      # check changes nothing
 
 
 def test_check_reports_and_reboots_a_hardware_error(emu, capsys):
-    emu.servos[9].raise_hardware_error(1 << 2)
+    emu.servos[8].raise_hardware_error(1 << 2)
     code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(EXAMPLE_CONFIG))
-    assert "ID   9  body_pitch_4       2XL430-W250   11.1 V  hardware error: overheating" in out
-    assert_one_error_line(code, "", err, "servo ID 9 (body_pitch_4)", "overheating", "--reboot")
+    assert "ID   8  body_pitch_4       2XL430-W250   11.1 V  hardware error: overheating" in out
+    assert_one_error_line(code, "", err, "servo ID 8 (body_pitch_4)", "overheating", "--reboot")
     code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(EXAMPLE_CONFIG),
                          "--reboot")
     assert code == 0, err
-    assert emu.servos[9].reboots == 1 and "hardware error" not in out
+    assert emu.servos[8].reboots == 1 and "hardware error" not in out
 
 
 def test_missing_port(capsys, tmp_path):
@@ -65,16 +65,16 @@ def test_wrong_id(emu, capsys, tmp_path):
     cfg = _config_with(tmp_path, "body_yaw_3 = { id = 3,", "body_yaw_3 = { id = 42,")
     code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(cfg))
     assert_one_error_line(code, out, err, "servo ID 42 (body_yaw_3): no reply to PING",
-                          "34 of 35 configured IDs answered", "check this ID")
+                          "28 of 29 configured IDs answered", "check this ID")
 
 
 def test_model_mismatch(emu, capsys, tmp_path):
-    cfg = _config_with(tmp_path, 'antenna_pitch = { id = 35, model = "XL430-W250"',
-                       'antenna_pitch = { id = 35, model = "XC330-T288"')
+    cfg = _config_with(tmp_path, 'antenna_pitch = { id = 29, model = "XL430-W250"',
+                       'antenna_pitch = { id = 29, model = "XC330-T288"')
     code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--config", str(cfg), "--cycles", "1")
     assert err.splitlines()[0].startswith("climbcap: warning: no --board")
     assert_one_error_line(code, out, "\n".join(err.splitlines()[1:]),
-                          "servo ID 35 (antenna_pitch): is model 1060 (XL430-W250)",
+                          "servo ID 29 (antenna_pitch): is model 1060 (XL430-W250)",
                           "the configuration says XC330-T288 (1220)", "fix joints.antenna_pitch.model")
     assert emu.all_torque_off()
 
@@ -82,7 +82,7 @@ def test_model_mismatch(emu, capsys, tmp_path):
 @pytest.mark.parametrize("old, new, needles", [
     ("[bus]", "[bus", ("is not valid TOML",)),
     ("body_yaw_2 = { id = 2,", "body_yaw_2 = { id = 1,", ("joints.body_yaw_2.id", "ID 1 is also the servo of body_yaw_1")),
-    ("lift_6_right = {", "lift_7_right = {", ("has no servo for 1 joint(s)", "lift_6_right")),
+    ("lift_5_right = {", "lift_6_right = {", ("has no servo for 1 joint(s)", "lift_5_right")),
     ("min_deg = -45, max_deg = 45 }", "min_deg = -45, max_deg = 60 }", ("joints.body_yaw_1.max_deg", "above the design's limit 45 deg")),
     ("rate_hz = 100", 'rate_hz = "fast"', ("loop.rate_hz must be a number",)),
     ("baudrate = 1000000", "baudrate = 1000001", ("bus.baudrate must be a rate dynamixel-sdk can open",)),
@@ -106,7 +106,7 @@ def test_run_writes_a_log_replay_reads(emu, capsys, tmp_path):
     assert code == 0, err
     # 0.2 cycles at 100 Hz is 60 ticks; on a loaded machine a few may be missed (the run
     # says so), which is timing, not behaviour: ran + missed must still be 60.
-    summary = re.match(r"completed: ran (\d+) ticks; torque off on all 35 servos \(confirmed\); "
+    summary = re.match(r"completed: ran (\d+) ticks; torque off on all 29 servos \(confirmed\); "
                        r"(\d+) ticks, (\d+) missed", out)
     assert summary, out
     ran, logged, missed = map(int, summary.groups())

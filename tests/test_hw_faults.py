@@ -3,7 +3,7 @@ states") within 100 ms, verified on the emulator's registers, with a clear messa
 exception leaves with the torque on; no command exceeds a joint limit.
 
 Each test runs the real host stack (driver, board, loop, safety) on the emulator with
-the example robot (35 servos) and its default safety times, lets the loop run, injects
+the example robot (29 servos) and its default safety times, lets the loop run, injects
 one fault and times how long until the emulator's last Torque Enable register went 0.
 """
 
@@ -94,27 +94,27 @@ def test_a_single_lost_reply_is_ridden_out(config):
 def test_hardware_error_bit_names_the_servo(config):
     stack, loop = _running(config)
     try:
-        latency = _fault_to_off(stack, loop, lambda e: e.servos[7].raise_hardware_error(1 << 5))
+        latency = _fault_to_off(stack, loop, lambda e: e.servos[6].raise_hardware_error(1 << 5))
     finally:
         stack.close()
     r = loop.result
     assert latency < LIMIT
     assert r.end == "hardware-error"
-    assert r.message == "servo ID 7 (body_pitch_2) reports a hardware error: overload"
-    assert r.torque_off is False or r.torque_off is True     # ID 7 is latched off by its firmware
+    assert r.message == "servo ID 6 (body_pitch_2) reports a hardware error: overload"
+    assert r.torque_off is False or r.torque_off is True     # ID 6 is latched off by its firmware
 
 
 def test_overload_names_the_servo(config):
     stack, loop = _running(config)
     try:
         t0 = time.monotonic()
-        stack.emulator.physics.forced_load[12] = 1000          # 100 % from now on
+        stack.emulator.physics.forced_load[10] = 1000          # 100 % from now on
         assert wait_for(stack.emulator.all_torque_off, 3.0)
         loop.join(10.0)
     finally:
         stack.close()
     r = loop.result
-    assert r.end == "overload" and r.message.startswith("servo ID 12 (shoulder_1_right) overloaded: load 100.0 %")
+    assert r.end == "overload" and r.message.startswith("servo ID 10 (shoulder_1_right) overloaded: load 100.0 %")
     assert stack.emulator.torque_off_time() - t0 - config.loop.overload_ms / 1000 < LIMIT
 
 
@@ -204,7 +204,7 @@ def test_signal_to_hw_run_torque_off(config, tmp_path, signum):
     last = err.strip().splitlines()[-1]
     name = signal.Signals(signum).name
     assert last.startswith("climbcap: error: trial stopped at t = ") and f"stopped by {name}" in last
-    assert "torque off on all 35 servos (confirmed)" in last and "Traceback" not in err
+    assert "torque off on all 29 servos (confirmed)" in last and "Traceback" not in err
     from controller.recording import read_frames
     assert len(read_frames(tmp_path / "out" / "frames.jsonl").frames) >= 25
 
@@ -213,7 +213,7 @@ _CONFIG = example_config()
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=35, max_size=35))
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=29, max_size=29))
 def test_no_command_exceeds_a_joint_limit(angles):
     from hardware.plant import HardwarePlant
     config = _CONFIG

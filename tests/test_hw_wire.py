@@ -80,7 +80,7 @@ def test_sync_write_and_fast_sync_read_bytes(stack, config):
 
 
 def test_factory_return_delay_makes_the_group_read_time_out(stack):
-    """Why start-up sets Return Delay Time to 0: 35 servos x 500 us (factory) is longer
+    """Why start-up sets Return Delay Time to 0: 29 servos x 500 us (factory) is longer
     than the SDK's reply timeout (wire time + 2 x LATENCY_TIMER + 2 ms)."""
     results = [stack.bus.read_state() for _ in range(8)]
     failed = [r for r in results if not r.ok]

@@ -111,7 +111,7 @@ def test_write_validates(tmp_path, paper, flat):
     with pytest.raises(SensorError, match="frame 1: fsr"):
         write_frames(tmp_path / "x.jsonl", layout, [frames[0], bad])
     with pytest.raises(ValueError, match="segments"):
-        write_frames(tmp_path / "x.jsonl", layout, frames, design=paper.replace(n_segments=5))
+        write_frames(tmp_path / "x.jsonl", layout, frames, design=paper.replace(n_segments=4))
 
 
 def _lines(path):
@@ -151,7 +151,7 @@ def test_read_errors(tmp_path, log_path, paper):
         read_frames(p)
     # the layout of a design given by the caller
     with pytest.raises(RecordingError, match="joint_names do not match"):
-        read_frames(log_path, paper.replace(n_segments=5))
+        read_frames(log_path, paper.replace(n_segments=4))
 
     frame = json.loads(lines[2])
     frame["cap"][3] = 2000
@@ -259,7 +259,7 @@ def test_cli_design_option(capsys, tmp_path, flat, paper):
     assert code == 0 and '"mine"' in out
     code, out, err = _run(capsys, "replay", str(path), "--design", str(tmp_path / "nope.toml"))
     _one_error(code, out, err, "nope.toml", "no such file")
-    short = save_design(paper.replace(n_segments=5), tmp_path / "short.toml")
+    short = save_design(paper.replace(n_segments=4), tmp_path / "short.toml")
     code, out, err = _run(capsys, "replay", str(path), "--design", str(short))
     _one_error(code, out, err, "line 1", "joint_names do not match")
 
@@ -320,12 +320,12 @@ def test_replay_without_reset_keeps_only_its_rows(paper, flat):
 
 
 def test_cli_no_design_other_size_and_controller_failure(capsys, tmp_path, paper, flat):
-    five = paper.replace(n_segments=5)
-    layout, frames = synthetic_frames(five, cycles=0.2)
-    path = write_frames(tmp_path / "five.jsonl", layout, frames)
+    four = paper.replace(n_segments=4)
+    layout, frames = synthetic_frames(four, cycles=0.2)
+    path = write_frames(tmp_path / "four.jsonl", layout, frames)
     code, out, err = _run(capsys, "replay", str(path))
     _one_error(code, out, err, "no design", "give --design")
-    assert _run(capsys, "replay", str(path), "--design", str(save_design(five, tmp_path / "5.toml")))[0] == 0
+    assert _run(capsys, "replay", str(path), "--design", str(save_design(four, tmp_path / "4.toml")))[0] == 0
 
     layout, frames = flat
     lines = _lines(write_frames(tmp_path / "big.jsonl", layout, frames[:3]))

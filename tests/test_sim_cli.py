@@ -50,7 +50,7 @@ def test_json_summary_of_the_default_trial(box_json, paper):
     s = box_json
     length = paper.head.length + (paper.n_segments - 1) * paper.body.segment_pitch
     assert s["outcome"] in ("success", "stuck", "timeout", "diverged")
-    assert s["obstacle"] == "box:height=0.1" and s["design"] == "paper" and s["n_segments"] == 6
+    assert s["obstacle"] == "box:height=0.1" and s["design"] == "paper" and s["n_segments"] == 5
     assert s["controller"] == "feedback" and s["cycles"] == 0.5 and s["seed"] == 0
     assert s["top_height_m"] == pytest.approx(0.10) and s["far_x_m"] == pytest.approx(0.45)
     assert s["duration_s"] == pytest.approx(1.5, abs=0.011) and s["ticks"] == 150
@@ -66,7 +66,7 @@ def test_json_summary_of_the_default_trial(box_json, paper):
 def test_human_summary(capsys):
     code, out, err = run(capsys, "sim", *SHORT, "--obstacle", "box:0.12")
     assert code == 0, err
-    assert out.startswith('sim: feedback controller on design "paper" (6 segments), box:height=0.12, '
+    assert out.startswith('sim: feedback controller on design "paper" (5 segments), box:height=0.12, '
                           '0.5 cycles, seed 0')
     for needle in ("outcome", "max head height", "obstacle top 12.00 cm", "final head x",
                    "far edge 45.00 cm", "body lengths per cycle", "s wall", "x real time"):

@@ -144,7 +144,7 @@ def test_report_numbers_from_known_counts(known_db, paper):
     assert "| 10.0 | 5 | 4 | 0.80 | 0.38 - 0.96 | 0 | 1.00 |" in md
     assert "| 20.0 | 4 | 0 | 0.00 | 0.00 - 0.49 | 1 | 1.00 |" in md
     assert "simulated limit (highest height with >= 50 % success): 10.0 cm" in md
-    assert "degenerate logistic fit" in md and "predicted H_max (climbcap.bounds.analyze): 24.23 cm" in md
+    assert "degenerate logistic fit" in md and "predicted H_max (climbcap.bounds.analyze): 24.84 cm" in md
 
 
 def test_report_files_json_and_grouping(known_db, tmp_path):

@@ -224,7 +224,7 @@ def test_report_command_writes_markdown_json_and_png(swept, capsys):
     code, out, err = run(capsys, "report", str(d / "r.db"), "-o", str(d / "rep"))
     assert code == 0, err
     assert "## controller = feedback" in out and "## controller = open-loop" in out
-    assert "predicted H_max (climbcap.bounds.analyze): 24.23 cm" in out
+    assert "predicted H_max (climbcap.bounds.analyze): 24.84 cm" in out
     assert "probabilistic bound: mu ~ uniform(0.3,0.6) (20 draws)" in out
     for ext in (".md", ".json", ".png"):
         assert (d / f"rep{ext}").stat().st_size > 0
