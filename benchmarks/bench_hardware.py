@@ -1,4 +1,4 @@
-"""Benchmark: the 100 Hz loop over the 12-leg robot's 35 servos on the emulator.
+"""Benchmark: the 100 Hz loop over the paper robot's 29 servos on the emulator.
 
 The emulator runs in its own process (``climbcap hw emulate``, as the servos are their
 own hardware), by default pacing every reply by the time its bytes take on the wire at

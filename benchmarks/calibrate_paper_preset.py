@@ -1,8 +1,8 @@
 """The search that chose the paper preset's free assumptions (docs/paper_preset.md).
 
-Holds what the paper gives (belly 5 cm, a = 6 cm, L = 95 cm, 6 segments, antenna 10 cm)
+Holds what the paper gives (belly 5 cm, a = 6 cm, L = 95 cm, 5 segments, antenna 10 cm)
 and scans head length L_1, leg setback and leg length, with the body pitch set so that
-L = L_1 + 4 p = 95 cm, for designs whose *model* gives h0, L_c and L_h near the paper's
+L = L_1 + 3 p = 95 cm, for designs whose *model* gives h0, L_c and L_h near the paper's
 7, 15 and 17 cm. Prints the candidates, best first.
 
     python benchmarks/calibrate_paper_preset.py

@@ -19,7 +19,7 @@ EXAMPLE_CONFIG = Path(__file__).with_name("robot_example.toml")
 
 
 def example_config(**loop_overrides):
-    """The example robot (the paper's, 35 servos), ``[loop]`` fields overridden."""
+    """The example robot (the paper's, 29 servos), ``[loop]`` fields overridden."""
     import dataclasses
 
     from .config import load_config

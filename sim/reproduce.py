@@ -132,7 +132,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
                 outcomes, [r["key"] for r in rows]))
         result = ReproductionResult(results, out, time.perf_counter() - start, ran, skipped)
         if plots:
-            result.files.update(_plots(store, results, out))
+            result.files.update(_plots(store, results, out, specs[0].design, specs[0].gait))
     result.files["markdown"] = out / "reproduce.md"
     result.files["json"] = out / "reproduce.json"
     result.files["markdown"].write_text("# Reproduction: paper vs simulation\n\n" + result.markdown() + "\n")
@@ -150,7 +150,7 @@ def _mode(scenario, row: dict) -> str:
     return row["outcome"]
 
 
-def _plots(store, results, out: Path) -> dict[str, Path]:
+def _plots(store, results, out: Path, design, gait) -> dict[str, Path]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -175,12 +175,9 @@ def _plots(store, results, out: Path) -> dict[str, Path]:
         fig.savefig(files["fig9"], dpi=110)
         plt.close(fig)
     if any(r.name == "box-15" for r in results):
-        from climbcap.gait import PAPER_GAIT
-        from climbcap.presets import preset
-
         from .plots import plot_decisions, save
         from .scenarios import scenario
         from .trial import run_trial
-        trial = run_trial(scenario("box-15").trial(preset("paper"), PAPER_GAIT, seed=0))
+        trial = run_trial(scenario("box-15").trial(design, gait, seed=0))   # the reproduced design
         files["fig8"] = save(plot_decisions(trial.log, trial.series), out / "fig8_box15.png")
     return files

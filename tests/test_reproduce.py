@@ -57,3 +57,24 @@ def test_a_pile_exit_that_never_went_over_the_summit_is_not_the_papers_success()
     assert _mode(pile, {"outcome": "success", "summit_time": None, "summit_height": None}) == \
         "exit, summit not recorded"                      # a row from an older store
     assert _mode(box, {"outcome": "success", "summit_time": None, "summit_height": None}) == "success"
+
+
+def test_the_fig8_trial_is_of_the_reproduced_design(tmp_path, monkeypatch):
+    """--design reaches the Fig. 8 trial too (it ran the built-in preset before)."""
+    import dataclasses
+
+    import sim.trial
+    from climbcap.design_io import save_design
+    from climbcap.presets import preset
+    from sim.reproduce import reproduce
+    seen, real = [], sim.trial.run_trial
+
+    def shortened(config, *args, **kwargs):
+        seen.append(config.design.n_segments)
+        return real(dataclasses.replace(config, cycles=0.3), *args, **kwargs)
+
+    monkeypatch.setattr(sim.trial, "run_trial", shortened)
+    four = save_design(dataclasses.replace(preset("paper"), n_segments=4), tmp_path / "four.toml")
+    result = reproduce(tmp_path / "rep", trials=1, scenarios=("open-loop-box-5", "box-15"), design=str(four),
+                       progress=False)
+    assert result.files["fig8"].exists() and seen[-1] == 4
