@@ -130,6 +130,11 @@ class GaitTemplate:
         self._yaw_sign = -1.0 if gait.mirror else 1.0
         from ._kernels import gait_vector       # numba loads with the first template, not
         self._kernel = gait_vector               # with climbcap.gait (the CLI parser imports it)
+        self.kernel_args = (self._yaw_offset, self._pitch_offset, self._leg_offset_flat,
+                            self._yaw_sign * gait.body_amplitude, gait.vertical_amplitude,
+                            gait.leg_amplitude, gait.lift_amplitude, gait.duty_factor)
+        """The arguments of :func:`climbcap._kernels.gait_vector` after the phase (fixed
+        per template), for compiled callers that evaluate the template themselves."""
 
     def _legs(self, phi: np.ndarray):
         g = self.gait
@@ -159,10 +164,7 @@ class GaitTemplate:
         """Template angles at one phase in joint-vector order (a fresh array, rad; the
         antenna entry is 0). Compiled (:func:`climbcap._kernels.gait_vector`): a controller
         calls it at every tick. Tested equal to :meth:`pose`."""
-        g = self.gait
-        return self._kernel(float(phase), self._yaw_offset, self._pitch_offset, self._leg_offset_flat,
-                           self._yaw_sign * g.body_amplitude, g.vertical_amplitude, g.leg_amplitude,
-                           g.lift_amplitude, g.duty_factor)
+        return self._kernel(float(phase), *self.kernel_args)
 
 
 def gait_pose(gait: GaitParameters, n_segments: int, phase) -> GaitPose:

@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from climbcap._kernels import gait_vector
+
 
 @njit(cache=True)
 def window_add(phases, weights, contacts, ring, totals, per_foot, contact, phase, window):
@@ -40,6 +42,34 @@ def window_add(phases, weights, contacts, ring, totals, per_foot, contact, phase
         ring[0] = (old + 1) % cap
         ring[1] -= 1
     return duty_factors(per_foot, totals[0])
+
+
+@njit(cache=True)
+def window_add_counts(phases, weights, contacts, ring, totals, per_foot, counts, below, phase, window):
+    """:func:`window_add` with the feet's raw capacitance ``counts``: a foot is in contact
+    where its count is below ``below`` (:func:`controller.sensing.foot_contact`)."""
+    return window_add(phases, weights, contacts, ring, totals, per_foot, counts < below, phase, window)
+
+
+@njit(cache=True)
+def template_targets(phase, yaw_offset, pitch_offset, leg_offset, yaw_amplitude, vertical_amplitude,
+                     leg_amplitude, lift_amplitude, duty_factor, overrides, lower, upper):
+    """A controller's joint targets in one call: the wave templates at ``phase``
+    (:func:`climbcap._kernels.gait_vector`), then ``overrides`` rows (joint index, angle;
+    rows with index < 0 are skipped, later rows win), clipped to [``lower``, ``upper``] as
+    ``np.maximum`` then ``np.minimum`` would (NaN stays NaN)."""
+    q = gait_vector(phase, yaw_offset, pitch_offset, leg_offset, yaw_amplitude, vertical_amplitude,
+                    leg_amplitude, lift_amplitude, duty_factor)
+    for k in range(overrides.shape[0]):
+        index = int(overrides[k, 0])
+        if index >= 0:
+            q[index] = overrides[k, 1]
+    for i in range(q.size):
+        if q[i] < lower[i]:
+            q[i] = lower[i]
+        elif q[i] > upper[i]:
+            q[i] = upper[i]
+    return q
 
 
 @njit(cache=True)

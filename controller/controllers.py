@@ -34,7 +34,7 @@ from .estimator import ANTENNA_AMPLITUDE, ANTENNA_FREQUENCY, AntennaEstimator
 from .laws import HeadController, PitchDownController
 from .log import DecisionLog
 from .plant import JointLayout, JointTargets, SensorFrame
-from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
+from .sensing import DutyFactorTracker, SensingConfig
 
 __all__ = ["OpenLoopController", "FeedbackController", "FeedbackConfig", "CONTROLLER_NAMES",
            "make_controller"]
@@ -131,6 +131,13 @@ class FeedbackController(_TemplateController):
         self.duty = DutyFactorTracker(design.n_segments, config.sensing)
         self._head_index = self.layout.pitch_index(1)
         self._antenna_index = self.layout.antenna
+        from ._kernels import template_targets            # numba loads with the controller
+        self._targets = template_targets
+        # the per-tick overrides of the templates, rows (joint index, angle) in the order
+        # they win: the antenna's probing, the head law, the pitch-down joint (index -1: none)
+        self._overrides = np.array([[self._antenna_index, 0.0], [self._head_index, 0.0], [-1.0, 0.0]])
+        self._override_angles = self._overrides[:, 1]          # a view: one 1-D store per angle
+        self._hit_above = config.sensing.fsr_hit_above
         self._start: float | None = None
         self._next_decision = math.inf
         self._head_angle = 0.0
@@ -139,19 +146,20 @@ class FeedbackController(_TemplateController):
         self._pitch_joint = 0
         self._pitch_angle = _NAN
         self._estimate = None
+        self._estimate_row = (_NAN, _NAN, 0, 0)    # its log columns z_max, z_min, hits, samples
 
     def reset(self) -> None:
         self.__init__(self.design, self.gait, self.config)
 
     def update(self, frame: SensorFrame) -> JointTargets:
-        layout = self.layout
         if not self._in_order(frame):
             self._log(frame, False, self._pitch_angle, "out-of-order")
             return self._held(frame)
         phase = frame.phase
         cfg = self.config
-        hit = antenna_hit(frame.fsr, cfg.sensing)
-        self.duty.add(phase, foot_contact(frame.capacitance, cfg.sensing))
+        fsr = frame.fsr
+        hit = bool(fsr[0] > self._hit_above or fsr[1] > self._hit_above)    # antenna_hit, inlined
+        self.duty.add_counts(phase, frame.capacitance)          # foot_contact, compiled in
         self.estimator.add(phase, hit, frame.joints[self._head_index], frame.joints[self._antenna_index])
         if self._start is None:
             self._start = phase
@@ -161,33 +169,36 @@ class FeedbackController(_TemplateController):
             self._decide()
             steps = math.floor((phase - self._next_decision) / cfg.decision_interval) + 1
             self._next_decision += steps * cfg.decision_interval
-        q = self.template.vector(phase)
-        q[self._antenna_index] = cfg.antenna_amplitude * math.sin(cfg.antenna_frequency * phase)
-        q[self._head_index] = self._head_angle
+        angles = self._override_angles
+        angles[0] = cfg.antenna_amplitude * math.sin(cfg.antenna_frequency * phase)
+        angles[1] = self._head_angle
         pitch_angle = _NAN
         if self._pitch_joint:
             pitch_angle = self.pitch_down.angle(phase)
-            q[layout.pitch_index(self._pitch_joint)] = pitch_angle   # wins over the head law
-        targets = self._finish(frame, q)
+            angles[2] = pitch_angle                              # wins over the head law
+        # the templates, the overrides and the joint limits in one compiled call
+        q = self._targets(phase, *self.template.kernel_args, self._overrides, self._lower, self._upper)
+        targets = JointTargets(frame.time, q)
+        self._last, self._last_time, self._last_phase = targets, frame.time, phase
         self._pitch_angle = pitch_angle
         self._log(frame, decision, pitch_angle, "")
         return targets
 
     def _decide(self) -> None:
         self._estimate = est = self.estimator.estimate()
+        self._estimate_row = (_NAN if est.z_max is None else est.z_max, _NAN if est.z_min is None else est.z_min,
+                              est.hits, est.samples)
         command = self.head.command(est.z_max, est.z_min)
         self._head_angle, self._branch = command.angle, command.branch
         segment, joint = self.pitch_down.select(self.duty.floating())
         self._floating, self._pitch_joint = segment or 0, joint or 0
+        self._overrides[2, 0] = self.layout.pitch_index(joint) if joint else -1
 
     def _log(self, frame, decision, pitch_angle, flag) -> None:
-        est = self._estimate
+        z_max, z_min, hits, samples = self._estimate_row
         self.log.append_row(     # in log.COLUMNS order
-            frame.time, frame.phase, decision, self._branch,
-            _NAN if est is None or est.z_max is None else est.z_max,
-            _NAN if est is None or est.z_min is None else est.z_min,
-            0 if est is None else est.hits, 0 if est is None else est.samples,
-            self.duty.duty_factors(), self._floating, self._pitch_joint,
+            frame.time, frame.phase, decision, self._branch, z_max, z_min, hits, samples,
+            self.duty.latest, self._floating, self._pitch_joint,
             self._last.positions[self._head_index] if self._last is not None else _NAN,
             pitch_angle, flag)
 

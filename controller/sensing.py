@@ -66,8 +66,9 @@ class DutyFactorTracker:
     def __init__(self, n_segments: int, config: SensingConfig = SensingConfig()):
         self.n_segments = n_segments
         self.config = config
-        from ._kernels import window_add       # numba loads with the first tracker, not with
-        self._window_add = window_add           # controller.sensing (the CLI parser imports it)
+        from ._kernels import window_add, window_add_counts   # numba loads with the first
+        self._window_add = window_add                          # tracker, not with controller.sensing
+        self._window_add_counts = window_add_counts            # (the CLI parser imports it)
         self.reset()
 
     def reset(self) -> None:
@@ -90,6 +91,17 @@ class DutyFactorTracker:
         self._duty = self._window_add(self._phases, self._weights, self._contacts, self._ring,
                                       self._totals, self._sum, contact, float(phase), self.config.window)
 
+    def add_counts(self, phase: float, capacitance: np.ndarray) -> None:
+        """:meth:`add` from the feet's raw capacitance counts (2N,), contact where a count is
+        below ``config.contact_below`` (:func:`foot_contact`), in the same compiled call."""
+        if self._start is None:
+            self._start = phase
+        if self._ring[1] == self._phases.size:
+            self._grow()
+        self._duty = self._window_add_counts(self._phases, self._weights, self._contacts, self._ring,
+                                             self._totals, self._sum, capacitance, self.config.contact_below,
+                                             float(phase), self.config.window)
+
     def _grow(self) -> None:
         order = (self._ring[0] + np.arange(self._ring[1])) % self._phases.size   # oldest first
         extra = self._phases.size
@@ -106,6 +118,12 @@ class DutyFactorTracker:
     def duty_factors(self) -> np.ndarray:
         """(N,) duty factor of every segment over the window (NaN before any step)."""
         return self._duty.copy()
+
+    @property
+    def latest(self) -> np.ndarray:
+        """:meth:`duty_factors` without the copy: each sample replaces the array, so a
+        reference kept from one sample does not change; do not write to it."""
+        return self._duty
 
     def floating(self) -> np.ndarray:
         """Indices (1-based) of the floating segments; empty until the window is full."""

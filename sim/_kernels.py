@@ -64,6 +64,18 @@ def contact_counts(efc_address, exclude, geom, efc_force, foot_slot, is_antenna,
 
 
 @njit(cache=True)
+def touch_counts(sensordata, start, params):
+    """:func:`noiseless_counts` from MuJoCo touch sensors: ``sensordata[start]`` the
+    antenna's summed normal force, then one per foot (``params`` as :func:`contact_counts`)."""
+    n = int(params[0])
+    feet = np.empty(n)
+    for i in range(n):
+        feet[i] = max(sensordata[start + 1 + i], 0.0)
+    return noiseless_counts(max(sensordata[start], 0.0), feet, params[1], params[2], params[3], params[4],
+                            params[5], params[6], params[7], params[8], params[9], params[10])
+
+
+@njit(cache=True)
 def summit_piece_under(point, geom_xpos, geom_xmat, geoms, radius, half_length, height, level):
     """Index (into ``geoms``) of the first cylinder that ``point`` is over, or -1: see
     :meth:`sim.summit.Summit.under` (a piece counts while its top is within its radius of
@@ -106,6 +118,19 @@ def state_health(qpos, qvel, warnings, root_dof, max_speed, max_spin):
             or v[3] * v[3] + v[4] * v[4] + v[5] * v[5] > max_spin * max_spin:
         return 3
     return 0
+
+
+@njit(cache=True)
+def record_tick(k, time, times, heads, centres, head, xpos, segments, qpos, qvel, warnings, root_dof,
+                max_speed, max_spin):
+    """A trial's bookkeeping of one control tick in one call: row ``k`` of ``times``,
+    ``heads`` (the head joint's position ``head``) and ``centres`` (the mean of ``xpos``
+    over ``segments``, as :func:`mean_of_rows`), then :func:`state_health`'s code."""
+    times[k] = time
+    for i in range(3):
+        heads[k, i] = head[i]
+    centres[k, :] = mean_of_rows(xpos, segments)
+    return state_health(qpos, qvel, warnings, root_dof, max_speed, max_spin)
 
 
 @njit(cache=True)

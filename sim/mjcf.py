@@ -45,7 +45,7 @@ import pinocchio as pin
 from climbcap.design import RobotDesign
 from climbcap.model import ANTENNA_RADIUS, SIDES, RobotModel, build_model
 
-__all__ = ["ANTENNA_SPRING", "LEG_YIELD_PREFIX", "TOE_PREFIX", "ROBOT_PRIORITY", "SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
+__all__ = ["ANTENNA_SPRING", "LEG_YIELD_PREFIX", "TOE_PREFIX", "TOUCH_PREFIX", "ROBOT_PRIORITY", "SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
 
 ROBOT_ROOT = "segment_1"
 """Name of the robot's root (head) body."""
@@ -63,6 +63,13 @@ TOE_PREFIX = "toe_"
 foot position, positive = pushed up toward the leg."""
 ROBOT_PRIORITY = 1
 """Geom priority of the robot: its friction (the design's mu) governs its contacts."""
+TOUCH_PREFIX = "touch_"
+"""MuJoCo touch sensors of the sensor synthesis (:mod:`sim.sensors`): ``touch_antenna``,
+then ``touch_foot_<k>_<side>`` in foot order, consecutive in ``sensordata``. Each zone (a
+site in sensor-only group 5) encloses its body's colliding geoms, so a sensor reads the
+summed normal force of the body's contacts, what the sensor synthesis computed from the
+contact list (tested equal)."""
+_TOUCH_GROUP = 5
 
 
 _SOLVERS = {"PGS": mujoco.mjtSolver.mjSOL_PGS, "CG": mujoco.mjtSolver.mjSOL_CG,
@@ -300,6 +307,8 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
         ant.add_geom(default=classes["antenna"], name=ANTENNA_TIP_GEOM, type=mujoco.mjtGeom.mjGEOM_SPHERE,
                      pos=[design.antenna.length, 0, 0], size=[2.0 * settings.antenna_radius, 0, 0])
     bodies[ant_id] = ant
+    _add_touch(spec, ant, "antenna", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+               fromto=[0, 0, 0, design.antenna.length, 0, 0], size=[4.0 * settings.antenna_radius, 0, 0])
     # legs, each with a sprung toe (TOE_JOINTS); the springs are preloaded so that, with
     # half the feet in stance, the robot stands at its design height
     droop = design.leg_droop
@@ -336,6 +345,8 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
             _add_inertial(toe, toe_inertia)
             toe.add_geom(default=classes["foot"], name=f"foot_{k}_{side}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                          pos=centre, size=[lg.foot_radius, 0, 0])
+            _add_touch(spec, toe, f"foot_{k}_{side}", type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=centre,
+                       size=[2.0 * lg.foot_radius, 0, 0])
             bodies[lift_id] = leg
             toes[f"foot_{k}_{side}"] = toe
     # named frames as sites
@@ -346,6 +357,13 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
         body.add_site(name=frame.name, pos=np.asarray(frame.placement.translation, float),
                       quat=_quat(frame.placement.rotation), size=[0.004, 0, 0])
     return root
+
+
+def _add_touch(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, **zone) -> None:
+    """A touch sensor ``TOUCH_PREFIX + name`` on a zone site of ``body`` (see TOUCH_PREFIX)."""
+    body.add_site(name=TOUCH_PREFIX + name, group=_TOUCH_GROUP, rgba=[0, 0, 0, 0], **zone)
+    spec.add_sensor(name=TOUCH_PREFIX + name, type=mujoco.mjtSensor.mjSENS_TOUCH,
+                    objtype=mujoco.mjtObj.mjOBJ_SITE, objname=TOUCH_PREFIX + name)
 
 
 def _split_toe(leg: pin.Inertia, centre, radius: float, fraction: float):

@@ -79,7 +79,7 @@ import mujoco
 import numpy as np
 from scipy.special import expit
 
-from ._kernels import contact_counts, elliptic_contact_loads, noiseless_counts
+from ._kernels import contact_counts, elliptic_contact_loads, noiseless_counts, touch_counts
 
 __all__ = ["FsrModel", "CapacitanceModel", "SensorSynthesizer", "geom_normal_forces",
            "COUNT_MAX"]
@@ -330,7 +330,7 @@ class SensorSynthesizer:
 
     def __init__(self, model: mujoco.MjModel, antenna_geoms: Sequence, foot_geoms: Sequence,
                  fsr: FsrModel = FsrModel(), capacitance: CapacitanceModel = CapacitanceModel(),
-                 rng=None, fsr_split: str = "same"):
+                 rng=None, fsr_split: str = "same", touch_adr: int | None = None):
         if fsr_split not in FSR_SPLITS:
             raise ValueError(f"fsr_split must be one of {FSR_SPLITS}, got {fsr_split!r}")
         self.model = model
@@ -356,6 +356,11 @@ class SensorSynthesizer:
                           and model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC)
         self._fused_for = (fsr, capacitance)       # the models the fused parameters are of
         self._fused = None
+        # MuJoCo touch sensors of the same loads (sim.mjcf.TOUCH_PREFIX), read where given
+        self.touch_adr = touch_adr
+        if touch_adr is not None and not 0 <= touch_adr <= model.nsensordata - 1 - self.foot_geoms.size:
+            raise ValueError(f"touch_adr {touch_adr} leaves no room for 1 + {self.foot_geoms.size} touch "
+                             f"values in sensordata ({model.nsensordata})")
         if self._compiled and fsr.noise_std == 0.0 and capacitance.noise_std == 0.0:
             self._fused = np.array([self.foot_geoms.size, fsr.max_count, fsr._a, fsr._p, fsr.hit_force,
                                     capacitance.grounded, capacitance.suspended, capacitance._s0,
@@ -396,8 +401,13 @@ class SensorSynthesizer:
 
     def read(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(fsr_counts (2,), capacitance_counts (n_feet,)), int64 raw counts 0..1023."""
-        if (self._fused is not None and data.ncon and self.fsr is self._fused_for[0]
+        if (self._fused is not None and self.fsr is self._fused_for[0]
                 and self.capacitance is self._fused_for[1]):     # _fused is set only where _compiled
+            if self.touch_adr is not None:       # the same sums, made by MuJoCo in mj_step
+                fsr_c, cap_c, ok = touch_counts(data.sensordata, self.touch_adr, self._fused)
+                if ok:
+                    return fsr_c, cap_c
+            # no ncon check: with no contact the arrays are empty and the loads 0 N, as below
             con = data.contact
             fsr_c, cap_c, ok = contact_counts(con.efc_address, con.exclude, con.geom, data.efc_force,
                                               self._foot_slot, self._is_antenna, self._fused)

@@ -47,7 +47,7 @@ from controller import make_controller
 from .mjcf import ROBOT_ROOT, SimSettings, compile_model, scene_spec
 from .obstacles import settle
 from .plant import SimPlant
-from ._kernels import mean_of_rows, state_health
+from ._kernels import record_tick
 from .summit import Summit
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller",
@@ -182,27 +182,18 @@ def _within_width(y, half_width):
     return np.abs(y) <= half_width
 
 
-class _Divergence:
-    """Why the simulation broke down, or "": a NaN or infinity in the state, a MuJoCo
-    warning (MuJoCo resets a state it cannot integrate and warns), or the robot's root
-    (its free joint's velocity at ``root_dof``) moving faster than 5 m/s or spinning
-    faster than 60 rad/s. Called at every control tick, so one compiled pass
-    (:func:`sim._kernels.state_health`) over views of ``data``'s arrays taken once
-    (MuJoCo keeps them in place)."""
-
-    def __init__(self, data: mujoco.MjData, root_dof: int):
-        self._warnings = data.warning.number
-        self._args = (data.qpos, data.qvel, self._warnings, root_dof, _RUNAWAY_SPEED, _RUNAWAY_SPIN)
-
-    def __call__(self) -> str:
-        code = state_health(*self._args)
-        if code == 0:
-            return ""
-        if code == 1:
-            return "NaN in the state"
-        if code == 2:
-            return f"MuJoCo warning {mujoco.mjtWarning(int(np.flatnonzero(self._warnings)[0])).name}"
-        return "runaway motion"
+def _divergence_reason(code: int, warnings: np.ndarray) -> str:
+    """Why the simulation broke down, from :func:`sim._kernels.state_health`'s ``code``
+    (0: it did not): a NaN or infinity in the state, a MuJoCo warning (MuJoCo resets a
+    state it cannot integrate and warns), or the robot's root (its free joint) moving
+    faster than 5 m/s or spinning faster than 60 rad/s."""
+    if code == 0:
+        return ""
+    if code == 1:
+        return "NaN in the state"
+    if code == 2:
+        return f"MuJoCo warning {mujoco.mjtWarning(int(np.flatnonzero(warnings)[0])).name}"
+    return "runaway motion"
 
 
 class TrialWorld:
@@ -231,12 +222,15 @@ class TrialWorld:
         self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)],
                                   dtype=np.intp)
         root_dof = int(model.jnt_dofadr[model.body(ROBOT_ROOT).jntadr[0]])   # a pile piece may come first
-        self._diverged = _Divergence(data, root_dof)
-        self._head = data.site_xpos[self._head_site]        # views, read at every tick
-        self._xpos = data.xpos
-        self.times: list[float] = []
-        self.heads: list[np.ndarray] = []
-        self.centres: list[np.ndarray] = []
+        self._warnings = data.warning.number
+        # the series, filled by one compiled call per tick (sim._kernels.record_tick) from
+        # views of data's arrays taken once (MuJoCo keeps them in place)
+        self._n = 0
+        self._times = np.empty(self.ticks + 1)
+        self._heads = np.empty((self.ticks + 1, 3))
+        self._centres = np.empty((self.ticks + 1, 3))
+        self._record_args = (data.site_xpos[self._head_site], data.xpos, self._segments, data.qpos, data.qvel,
+                             self._warnings, root_dof, _RUNAWAY_SPEED, _RUNAWAY_SPIN)
         self.outcome: str | None = None
         """``"success"``, ``"detour"`` or ``"diverged"`` once the trial has ended early, else None."""
         self.reason = ""
@@ -253,17 +247,18 @@ class TrialWorld:
         head and centre; True once the trial has ended (success, detour or divergence)."""
         model, data = self.model, self.data
         mujoco.mj_step(model, data, nstep=self.steps_per_tick)
-        self.times.append(data.time)
-        self.heads.append(self._head.copy())
-        self.centres.append(mean_of_rows(self._xpos, self._segments))
-        if self.summit is not None and self.summit_time is None \
-                and self.summit.under(data, self.heads[-1]) is not None:
+        k = self._n
+        if k == self._times.size:                 # stepped past the planned ticks (HIL)
+            self._grow()
+        health = record_tick(k, data.time, self._times, self._heads, self._centres, *self._record_args)
+        self._n = k + 1
+        head = self._heads[k]
+        if self.summit is not None and self.summit_time is None and self.summit.under(data, head) is not None:
             self.summit_time = data.time
-        reason = self._diverged()
-        if reason:
-            self.outcome, self.reason = "diverged", reason
-        elif self.far_x is not None and self.heads[-1][0] > self.far_x:
-            y = float(self.heads[-1][1])
+        if health:
+            self.outcome, self.reason = "diverged", _divergence_reason(health, self._warnings)
+        elif self.far_x is not None and head[0] > self.far_x:
+            y = float(head[1])
             if _within_width(y, self.half_width):
                 self.outcome, self.time_to_success = "success", data.time
             else:
@@ -272,9 +267,28 @@ class TrialWorld:
                                f"which spans y = +-{self.half_width:.2f} m")
         return self.outcome is not None
 
+    def _grow(self) -> None:
+        self._times = np.concatenate([self._times, np.empty_like(self._times)])
+        self._heads = np.concatenate([self._heads, np.empty_like(self._heads)])
+        self._centres = np.concatenate([self._centres, np.empty_like(self._centres)])
+
+    @property
+    def times(self) -> np.ndarray:
+        """Simulated time after each tick so far, s (a view; :meth:`series` copies)."""
+        return self._times[:self._n]
+
+    @property
+    def heads(self) -> np.ndarray:
+        """Head joint position after each tick so far (ticks, 3), m (a view)."""
+        return self._heads[:self._n]
+
+    @property
+    def centres(self) -> np.ndarray:
+        """Mean segment position after each tick so far (ticks, 3), m (a view)."""
+        return self._centres[:self._n]
+
     def series(self) -> TimeSeries:
-        return TimeSeries(np.array(self.times), np.array(self.heads).reshape(-1, 3),
-                          np.array(self.centres).reshape(-1, 3))
+        return TimeSeries(self.times.copy(), self.heads.copy(), self.centres.copy())
 
     def final_outcome(self) -> str:
         """The outcome: success, detour or diverged if the trial ended early; else walked
@@ -283,7 +297,7 @@ class TrialWorld:
             return self.outcome
         if self.config.obstacle is None:
             return "walked"
-        if not self.times:
+        if self._n == 0:
             return "stuck"
         series = self.series()
         last_cycle = series.time >= series.time[-1] - self.config.gait.period

@@ -317,6 +317,46 @@ def test_compiled_contact_loads_equal_the_numpy_path(paper):
     assert checked >= 15
 
 
+@pytest.mark.parametrize("obstacle, antenna_contact", [("box:0.15", "tip"), ("box:0.15", "shaft"),
+                                                      ("cylinders:0.2", "tip")])
+def test_touch_sensors_read_the_contact_list_sums(paper, obstacle, antenna_contact):
+    """The MuJoCo touch sensors the plant reads (sim.mjcf.TOUCH_PREFIX) sum exactly the
+    normal forces the contact list gives per foot and over the antenna, bit for bit, on a
+    robot walking into an obstacle; with no contact at all both read 0 N."""
+    from controller import make_controller
+    from sim._kernels import elliptic_contact_loads
+    from sim.mjcf import SimSettings, compile_model, scene_spec
+    from sim.obstacles import parse_obstacle
+    from sim.plant import SimPlant
+    settings = SimSettings(antenna_contact=antenna_contact)
+    spec, _ = scene_spec(paper, settings, obstacle=parse_obstacle(obstacle), obstacle_x=0.3)
+    model = compile_model(spec)
+    data = mujoco.MjData(model)
+    plant = SimPlant(model, data, paper, 3.0)
+    synth = plant.sensors
+    assert synth.touch_adr is not None and synth._fused is not None
+    n = synth.n_feet
+    controller = make_controller("feedback", paper)
+    loaded = antenna_loaded = 0
+    for _ in range(900):                           # 9 s: the head reaches the obstacle
+        plant.write(controller.update(plant.read()))
+        mujoco.mj_step(model, data, nstep=4)
+        con = data.contact
+        antenna, feet = elliptic_contact_loads(con.efc_address, con.exclude, con.geom, data.efc_force,
+                                               synth._foot_slot, synth._is_antenna, n)
+        touch = data.sensordata[synth.touch_adr:synth.touch_adr + 1 + n]
+        assert touch[0] == max(antenna, 0.0) and touch[1:].tolist() == np.maximum(feet, 0.0).tolist()
+        loaded += int(np.count_nonzero(feet > 0))
+        antenna_loaded += antenna > 0
+    assert loaded > 1000 and antenna_loaded > 20
+    data.qpos[2] += 0.5                            # lifted clear of everything
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 0 and not data.sensordata[synth.touch_adr:synth.touch_adr + 1 + n].any()
+    touch_counts = synth.read(data)
+    synth.touch_adr = None
+    assert [c.tolist() for c in touch_counts] == [c.tolist() for c in synth.read(data)]
+
+
 def test_read_follows_a_sensor_model_swapped_after_construction(paper):
     """The one-call compiled read keeps the models it was built for; a model set later is
     used (through the general path), not the stale constants."""
