@@ -1,11 +1,12 @@
-"""Why the limit check's 8-segment robot climbs nothing: it walks backward, as a plot.
+"""Why the limit check's 8-segment robot climbs nothing: with the paper's vertical wave
+it makes no headway, as a plot.
 
 The limit check (``docs/limit_check.toml``) runs the feedback controller on the preset
 with 4, 5 and 8 segments. This script runs the same controller on flat ground for
 ``--cycles`` gait cycles (seed 0, no obstacle) for each length, with the paper's vertical
 wave (A_v = pi/9) and without it (A_v = 0), and draws the head joint's forward travel
-against time: a robot that walks backward never reaches the box. It prints the speed of
-each run (the robot's centre, m per cycle).
+against time: a robot that stands still or walks backward never reaches the box. It
+prints the speed of each run (the robot's centre, m per cycle).
 
     python benchmarks/robot_lengths.py [--segments 4 5 8] [--cycles 5] [--out docs/figures/robot_lengths.png]
 """

@@ -505,7 +505,7 @@ Run the paper's experiments (section IV-C: boxes, bundled cylinders, two obstacl
 the shifting pile, the pipe; and the open loop on the same boxes) over --trials seeds
 each, with the start offset (+-2 cm), heading (+-3 deg) and friction (+-10 %) drawn per
 trial, and write a paper-vs-simulation table. All trials go to the workers as one
-batch, the longest first (the 90 of --trials 10 took 156 s on 2 workers). Every
+batch, the longest first (the 90 of --trials 10 took 107 s on 2 workers). Every
 finished trial is committed to OUT/reproduce.db at once: rerun the same command to
 resume after an interruption (a finished trial is never run twice)."""
 
