@@ -241,6 +241,9 @@ class TrialWorld:
             data.time = 0.0
         mujoco.mj_forward(model, data)
         self.summit = Summit.of_cylinders(model, data, info.heap) if info is not None and info.heap else None
+        # compile (or load) the per-tick kernel now, not inside the first tick (the HIL
+        # emulator answers the bus from within it); row 0 is written again by the first tick
+        record_tick(0, data.time, self._times, self._heads, self._centres, *self._record_args)
 
     def step(self) -> bool:
         """One control tick of physics with the actuators' current targets; logs the
