@@ -34,7 +34,7 @@ from .estimator import ANTENNA_AMPLITUDE, ANTENNA_FREQUENCY, AntennaEstimator
 from .laws import HeadController, PitchDownController
 from .log import DecisionLog
 from .plant import JointLayout, JointTargets, SensorFrame
-from .sensing import DutyFactorTracker, SensingConfig
+from .sensing import DutyFactorTracker, SensingConfig, antenna_hit
 
 __all__ = ["OpenLoopController", "FeedbackController", "FeedbackConfig", "CONTROLLER_NAMES",
            "make_controller"]
@@ -137,7 +137,6 @@ class FeedbackController(_TemplateController):
         # they win: the antenna's probing, the head law, the pitch-down joint (index -1: none)
         self._overrides = np.array([[self._antenna_index, 0.0], [self._head_index, 0.0], [-1.0, 0.0]])
         self._override_angles = self._overrides[:, 1]          # a view: one 1-D store per angle
-        self._hit_above = config.sensing.fsr_hit_above
         self._start: float | None = None
         self._next_decision = math.inf
         self._head_angle = 0.0
@@ -157,8 +156,7 @@ class FeedbackController(_TemplateController):
             return self._held(frame)
         phase = frame.phase
         cfg = self.config
-        fsr = frame.fsr
-        hit = bool(fsr[0] > self._hit_above or fsr[1] > self._hit_above)    # antenna_hit, inlined
+        hit = antenna_hit(frame.fsr, cfg.sensing)
         self.duty.add_counts(phase, frame.capacitance)          # foot_contact, compiled in
         self.estimator.add(phase, hit, frame.joints[self._head_index], frame.joints[self._antenna_index])
         if self._start is None:

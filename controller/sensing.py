@@ -84,23 +84,23 @@ class DutyFactorTracker:
 
     def add(self, phase: float, contact: np.ndarray) -> None:
         """Record per-foot contact (2N,) at gait phase ``phase`` (rad, increasing)."""
-        if self._start is None:
-            self._start = phase
-        if self._ring[1] == self._phases.size:
-            self._grow()
+        self._make_room(phase)
         self._duty = self._window_add(self._phases, self._weights, self._contacts, self._ring,
                                       self._totals, self._sum, contact, float(phase), self.config.window)
 
     def add_counts(self, phase: float, capacitance: np.ndarray) -> None:
         """:meth:`add` from the feet's raw capacitance counts (2N,), contact where a count is
         below ``config.contact_below`` (:func:`foot_contact`), in the same compiled call."""
+        self._make_room(phase)
+        self._duty = self._window_add_counts(self._phases, self._weights, self._contacts, self._ring,
+                                             self._totals, self._sum, capacitance, self.config.contact_below,
+                                             float(phase), self.config.window)
+
+    def _make_room(self, phase: float) -> None:
         if self._start is None:
             self._start = phase
         if self._ring[1] == self._phases.size:
             self._grow()
-        self._duty = self._window_add_counts(self._phases, self._weights, self._contacts, self._ring,
-                                             self._totals, self._sum, capacitance, self.config.contact_below,
-                                             float(phase), self.config.window)
 
     def _grow(self) -> None:
         order = (self._ring[0] + np.arange(self._ring[1])) % self._phases.size   # oldest first

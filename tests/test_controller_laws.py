@@ -309,3 +309,24 @@ def test_largest_accepted_phase_gives_finite_commands(paper, cls, sign):
         frame = SensorFrame.checked(layout, float(k), phase, np.zeros(len(layout)), [1000, 0],
                                     [0] * (2 * paper.n_segments))
         _assert_in_limits(layout, ctrl.update(frame))
+
+
+@given(phase=st.floats(-50, 50), angles=st.lists(st.floats(-4, 4) | st.just(math.nan), min_size=3, max_size=3),
+       pitch=st.integers(-1, 3))
+def test_template_targets_are_the_template_then_the_overrides_then_the_limits(paper, phase, angles, pitch):
+    """The feedback controller's one compiled call per tick equals the steps it replaced:
+    GaitTemplate.vector, the antenna / head / pitch-down entries, np.maximum then np.minimum."""
+    from climbcap.gait import PAPER_GAIT, GaitTemplate
+    from controller import JointLayout
+    from controller._kernels import template_targets
+    template, layout = GaitTemplate(PAPER_GAIT, paper.n_segments), JointLayout.from_design(paper)
+    rows = [layout.antenna, layout.pitch_index(1), layout.pitch_index(pitch + 1) if pitch >= 0 else -1]
+    overrides = np.array([[i, a] for i, a in zip(rows, angles)], dtype=float)
+    got = template_targets(phase, *template.kernel_args, overrides, layout.lower, layout.upper)
+    q = template.vector(phase)
+    for i, a in zip(rows, angles):
+        if i >= 0:
+            q[i] = a
+    np.maximum(q, layout.lower, out=q)
+    np.minimum(q, layout.upper, out=q)
+    np.testing.assert_array_equal(got, q)

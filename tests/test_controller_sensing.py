@@ -239,6 +239,23 @@ def test_duty_factor_is_bit_equal_to_the_deque_window(start, window, rows):
         np.testing.assert_array_equal(tracker.duty_factors(), reference.duty_factors())
 
 
+@given(start=st.floats(-10, 10), window=st.floats(0.05, 20.0), below=st.integers(1, 1023),
+       rows=st.lists(st.tuples(st.floats(1e-3, 0.5), st.lists(st.integers(0, 1023), min_size=6, max_size=6)),
+                     min_size=1, max_size=80))
+def test_duty_from_raw_counts_is_bit_equal_to_duty_from_foot_contact(start, window, below, rows):
+    """add_counts (the threshold inside the compiled call) equals add(foot_contact(counts))."""
+    config = SensingConfig(window=window, contact_below=below)
+    from_counts, from_contact = DutyFactorTracker(3, config), DutyFactorTracker(3, config)
+    phase = start
+    for step, counts in rows:
+        phase += step
+        counts = np.array(counts, dtype=np.int64)
+        from_counts.add_counts(phase, counts)
+        from_contact.add(phase, foot_contact(counts, config))
+        np.testing.assert_array_equal(from_counts.latest, from_contact.duty_factors())
+        assert from_counts.floating().tolist() == from_contact.floating().tolist()
+
+
 def test_the_window_grows_past_its_first_capacity_and_keeps_every_sample():
     """Sparse samples first (the ring wraps round), then dense ones (more samples in the
     window than the first capacity holds: it grows while wrapped)."""

@@ -255,3 +255,15 @@ def test_divergence_watches_the_robot_not_the_first_free_body(paper):
     assert not world.step() and world.outcome is None
     world.data.qvel[dof + 2] = 20.0
     assert world.step() and (world.outcome, world.reason) == ("diverged", "runaway motion")
+
+
+def test_world_series_grow_past_the_planned_ticks(paper):
+    """The HIL emulator may step a world past its planned ticks: the preallocated series
+    grow and keep every tick."""
+    from sim.trial import TrialWorld
+    world = TrialWorld(TrialConfig(paper, None, controller="feedback", cycles=0.05))
+    for _ in range(world.ticks + 7):
+        world.step()
+    series = world.series()
+    assert len(series.time) == world.ticks + 7 == len(world.heads) == len(world.centres)
+    assert np.all(np.diff(series.time) > 0) and np.all(np.isfinite(series.centre))
