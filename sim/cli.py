@@ -515,7 +515,8 @@ writes:
                                          Wilson 95 % interval, mean time to cross, outcomes
   OUT/fig9_displacement.png              forward displacement vs time of every box and
                                          cylinder trial (Fig. 9B style)
-  OUT/fig8_box15.png                     decision log of one 15 cm box trial (Fig. 8 style)
+  OUT/fig8_box15.png                     decision log of one 15 cm box trial (Fig. 8 style),
+                                         all 14 cycles, the success marked
   OUT/reproduce.db                       every trial (climbcap report / results export read it)
 
 scenarios (--scenarios a,b,...; default: all of the first group):

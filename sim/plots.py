@@ -37,11 +37,12 @@ def plot_displacement(results, labels=None):
     return fig
 
 
-def plot_decisions(log, series=None, floating_below: float = 0.2):
+def plot_decisions(log, series=None, floating_below: float = 0.2, events=()):
     """Fig. 8 style from a decision log: A the centre's trajectory (with ``series``),
     B Z_max / Z_min (empty shown as 0, as in the paper) and the commanded head angle,
     C the duty factor of every segment over time, black below ``floating_below``, with the
-    floating segment the pitch-down controller chose in red."""
+    floating segment the pitch-down controller chose in red. ``events``: (label, time s)
+    pairs drawn as dashed lines across B and C (e.g. when the head passed the far edge)."""
     a = log.arrays()
     rows = 4 if series is not None else 3
     fig, axes = plt.subplots(rows, 1, figsize=(6.4, 2.3 * rows),
@@ -80,6 +81,11 @@ def plot_decisions(log, series=None, floating_below: float = 0.2):
                  fontsize="medium")
     for ax in axes:
         ax.grid(alpha=0.3)
+        for label, time in events:
+            ax.axvline(time, color="tab:green", ls="--", lw=1)
+    for label, time in events:
+        axes[0].annotate(label, (time, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
+                         textcoords="offset points", va="top", fontsize="small", color="tab:green")
     fig.tight_layout()
     return fig
 

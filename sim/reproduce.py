@@ -14,7 +14,9 @@ summit (:mod:`sim.summit`); an exit that never did counts as ``exit, not over th
 summit`` (``exit, summit not recorded`` for a row from before the store kept it).
 Plots: ``OUT/fig9_displacement.png`` (forward displacement vs time of every box and
 bundled-cylinder trial, feedback and open loop, as the paper's Fig. 9B) and
-``OUT/fig8_box15.png`` (the decision log of one 15 cm box trial, as Fig. 8).
+``OUT/fig8_box15.png`` (the decision log of one 15 cm box trial, as Fig. 8, run through
+its 14 cycles so that the segments behind the head are seen climbing; the head's pass of
+the far edge, the trial's success, is marked).
 """
 
 from __future__ import annotations
@@ -178,6 +180,9 @@ def _plots(store, results, out: Path, design, gait) -> dict[str, Path]:
         from .plots import plot_decisions, save
         from .scenarios import scenario
         from .trial import run_trial
-        trial = run_trial(scenario("box-15").trial(design, gait, seed=0))   # the reproduced design
-        files["fig8"] = save(plot_decisions(trial.log, trial.series), out / "fig8_box15.png")
+        # the reproduced design, through all 14 cycles: the segments behind the head climb
+        # after it passes the far edge, and Fig. 8 shows the floating index walk to the tail
+        trial = run_trial(scenario("box-15").trial(design, gait, seed=0), through=True)
+        events = [] if trial.time_to_success is None else [("head past the far edge", trial.time_to_success)]
+        files["fig8"] = save(plot_decisions(trial.log, trial.series, events=events), out / "fig8_box15.png")
     return files

@@ -260,7 +260,7 @@ class TrialWorld:
             self.summit_time = data.time
         if health:
             self.outcome, self.reason = "diverged", _divergence_reason(health, self._warnings)
-        elif self.far_x is not None and head[0] > self.far_x:
+        elif self.outcome is None and self.far_x is not None and head[0] > self.far_x:   # the first end counts
             y = float(head[1])
             if _within_width(y, self.half_width):
                 self.outcome, self.time_to_success = "success", data.time
@@ -317,11 +317,14 @@ class TrialWorld:
                            summit_height=None if self.summit is None else self.summit.height)
 
 
-def run_trial(config: TrialConfig, observer=None) -> TrialResult:
+def run_trial(config: TrialConfig, observer=None, *, through: bool = False) -> TrialResult:
     """Run one trial (see module docs).
 
     ``observer(model, data)``, if given, is called once before the first control tick and
     after every tick (e.g. to render video frames); it must not change ``data``.
+    ``through=True`` runs all the cycles even after a success or detour (the outcome and
+    its time stay those of the first end; a divergence still stops it): the rest of the
+    robot's climb, for plots such as the paper's Fig. 8.
     """
     world = TrialWorld(config)
     plant = world.plant
@@ -333,6 +336,6 @@ def run_trial(config: TrialConfig, observer=None) -> TrialResult:
         ended = world.step()
         if observer is not None:
             observer(world.model, world.data)
-        if ended:
+        if ended and (not through or world.outcome == "diverged"):
             break
     return world.result(controller.log)

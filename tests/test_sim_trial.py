@@ -267,3 +267,16 @@ def test_world_series_grow_past_the_planned_ticks(paper):
     series = world.series()
     assert len(series.time) == world.ticks + 7 == len(world.heads) == len(world.centres)
     assert np.all(np.diff(series.time) > 0) and np.all(np.isfinite(series.centre))
+
+
+def test_a_trial_run_through_keeps_its_first_end(paper):
+    """through=True runs every cycle past the success (the rest of the climb, for Fig. 8):
+    the outcome and its time are those of the first end, and the same as a stopped trial's."""
+    from sim.obstacles import Box
+    config = TrialConfig(paper, Box(height=0.05), controller="open-loop-flat", cycles=10)
+    stopped, through = run_trial(config), run_trial(config, through=True)
+    assert stopped.outcome == through.outcome == "success"
+    assert through.time_to_success == stopped.time_to_success < through.series.time[-1]
+    assert len(through.series.time) == 3000 > len(stopped.series.time)      # 10 cycles at 100 Hz
+    n = len(stopped.series.time)
+    assert np.array_equal(through.series.head[:n], stopped.series.head)
