@@ -24,6 +24,7 @@ import numpy as np
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
 from controller.laws import CM_PER_DEG, HeadController
+from sim.plots import save
 from sim.scenarios import scenario
 from sim.trial import run_trial
 
@@ -131,9 +132,7 @@ def main() -> None:
         print(f"{name}: {outcome}; leading corner at most {100 * z.max():.1f} cm "
               f"(top {100 * top:.0f} cm); last 10 s: {100 * np.median(z[t > t[-1] - 10]):.1f} cm median")
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=110)
-    print(f"wrote {args.out}")
+    print(f"wrote {save(fig, args.out, dpi=110)}")
 
 
 if __name__ == "__main__":

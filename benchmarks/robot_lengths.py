@@ -19,6 +19,7 @@ from pathlib import Path
 
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
+from sim.plots import save
 from sim.trial import TrialConfig, run_trial
 
 
@@ -50,9 +51,7 @@ def main() -> None:
         ax.legend(fontsize=8)
     axes[0].set_ylabel("head joint forward travel (m)")
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=110)
-    print(f"wrote {args.out}")
+    print(f"wrote {save(fig, args.out, dpi=110)}")
 
 
 if __name__ == "__main__":

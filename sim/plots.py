@@ -90,9 +90,10 @@ def plot_decisions(log, series=None, floating_below: float = 0.2, events=()):
     return fig
 
 
-def save(fig, path) -> Path:
-    """Write ``fig`` (PNG, PDF or SVG by suffix) and close it."""
+def save(fig, path, dpi: int = 120) -> Path:
+    """Write ``fig`` (PNG, PDF or SVG by suffix; the folder made if missing) and close it."""
     path = Path(path)
-    fig.savefig(path, dpi=120)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
