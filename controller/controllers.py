@@ -144,8 +144,7 @@ class FeedbackController(_TemplateController):
         self._floating = 0
         self._pitch_joint = 0
         self._pitch_angle = _NAN
-        self._estimate = None
-        self._estimate_row = (_NAN, _NAN, 0, 0)    # its log columns z_max, z_min, hits, samples
+        self._estimate_row = (_NAN, _NAN, 0, 0)    # the last estimate's log columns z_max, z_min, hits, samples
 
     def reset(self) -> None:
         self.__init__(self.design, self.gait, self.config)
@@ -183,7 +182,7 @@ class FeedbackController(_TemplateController):
         return targets
 
     def _decide(self) -> None:
-        self._estimate = est = self.estimator.estimate()
+        est = self.estimator.estimate()
         self._estimate_row = (_NAN if est.z_max is None else est.z_max, _NAN if est.z_min is None else est.z_min,
                               est.hits, est.samples)
         command = self.head.command(est.z_max, est.z_min)
