@@ -153,9 +153,9 @@ def _mode(scenario, row: dict) -> str:
 
 
 def _plots(store, results, out: Path, design, gait) -> dict[str, Path]:
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from .plots import plot_decisions, save           # the Agg backend: no screen needed
     files = {}
     climbing = [r for r in results if r.name.startswith(("box-", "cylinders-", "open-loop-box-"))]
     if climbing:
@@ -173,11 +173,8 @@ def _plots(store, results, out: Path, design, gait) -> dict[str, Path]:
         axes[0][0].set_ylabel("forward displacement (m)")
         fig.suptitle("Fig. 9B style: green = success, red = failure", fontsize=9)
         fig.tight_layout()
-        files["fig9"] = out / "fig9_displacement.png"
-        fig.savefig(files["fig9"], dpi=110)
-        plt.close(fig)
+        files["fig9"] = save(fig, out / "fig9_displacement.png", dpi=110)
     if any(r.name == "box-15" for r in results):
-        from .plots import plot_decisions, save
         from .scenarios import scenario
         from .trial import run_trial
         # the reproduced design, through all 14 cycles: the segments behind the head climb
