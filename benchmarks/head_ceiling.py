@@ -24,6 +24,7 @@ import numpy as np
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
 from controller.laws import CM_PER_DEG, HeadController
+from sim.mjcf import ROBOT_ROOT
 from sim.plots import save
 from sim.scenarios import scenario
 from sim.trial import run_trial
@@ -57,8 +58,10 @@ def law_ceiling(model, design, gain: float, heights) -> np.ndarray:
                      for h in heights])
 
 
-class _CornerRecorder:
-    """Observer for :func:`sim.trial.run_trial`: time, leading-corner height, head angle."""
+class CornerRecorder:
+    """Observer for :func:`sim.trial.run_trial`: at every tick the time (s), the head box's
+    leading corner (x, z, m), the head joint's angle (deg) and the head joint's position
+    (x, z, m) in ``rows``."""
 
     def __init__(self):
         self.rows = []
@@ -67,20 +70,25 @@ class _CornerRecorder:
     def __call__(self, model, data):
         if self._ids is None:      # looked up once, on the first call
             self._ids = (model.geom(HEAD_GEOM).id, _corner_offsets(model),
-                         model.jnt_qposadr[model.joint(HEAD_JOINT).id])
-        geom, offsets, qadr = self._ids
+                         model.jnt_qposadr[model.joint(HEAD_JOINT).id], model.body(ROBOT_ROOT).id)
+        geom, offsets, qadr, head = self._ids
         corners = data.geom_xpos[geom] + offsets @ data.geom_xmat[geom].reshape(3, 3).T
         lead = corners[np.argmax(corners[:, 0])]
-        self.rows.append((data.time, lead[2], math.degrees(data.qpos[qadr])))
+        joint = data.xpos[head]
+        self.rows.append((data.time, lead[0], lead[2], math.degrees(data.qpos[qadr]), joint[0], joint[2]))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        names = ("time", "lead_x", "lead_z", "head_angle", "joint_x", "joint_z")
+        return dict(zip(names, map(np.array, zip(*self.rows))))
 
 
 def trace(name: str, seed: int = 0):
     """(times s, leading-corner heights m, head angles deg, result) of one scenario trial."""
-    recorder = _CornerRecorder()
+    recorder = CornerRecorder()
     config = scenario(name).trial(preset("paper"), PAPER_GAIT, seed, randomize=True)
     result = run_trial(config, observer=recorder)
-    t, z, a = map(np.array, zip(*recorder.rows))
-    return t, z, a, result
+    rows = recorder.arrays()
+    return rows["time"], rows["lead_z"], rows["head_angle"], result
 
 
 def main() -> None:
