@@ -80,7 +80,8 @@ def main() -> None:
         rows, result = run(mu, args.height, args.seed)
         t = rows["time"]
         t_raise, z_max, angle = _first_raise(result)
-        outcome = "success" if result.time_to_success is not None else result.outcome
+        outcome = (f"success at {result.time_to_success:.1f} s" if result.time_to_success is not None
+                   else result.outcome)
         label = f"mu = {mu:g}: {outcome}"
         early = t < 8.0
         touch = rows["tip_touch"] & early & (rows["tip_x"] > -0.02) & (rows["tip_x"] < 0.02)
