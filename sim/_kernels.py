@@ -76,6 +76,24 @@ def touch_counts(sensordata, start, params):
 
 
 @njit(cache=True)
+def cylinder_top(centre_z, axis_z, radius, half_length):
+    """Height of a cylinder's highest point, m: its centre's height ``centre_z``, its
+    axis's z component ``axis_z``, its ``radius`` and ``half_length``."""
+    tilt = abs(axis_z)
+    return centre_z + radius * np.sqrt(max(1.0 - tilt * tilt, 0.0)) + half_length * tilt
+
+
+@njit(cache=True)
+def cylinder_tops(geom_xpos, geom_xmat, geoms, radius, half_length):
+    """:func:`cylinder_top` of each cylinder geom in ``geoms``, m."""
+    tops = np.empty(geoms.size)
+    for k in range(geoms.size):
+        g = geoms[k]
+        tops[k] = cylinder_top(geom_xpos[g, 2], geom_xmat[g, 8], radius[k], half_length[k])
+    return tops
+
+
+@njit(cache=True)
 def summit_piece_under(point, geom_xpos, geom_xmat, geoms, radius, half_length, height, level):
     """Index (into ``geoms``) of the first cylinder that ``point`` is over, or -1: see
     :meth:`sim.summit.Summit.under` (a piece counts while its top is within its radius of
@@ -86,7 +104,7 @@ def summit_piece_under(point, geom_xpos, geom_xmat, geoms, radius, half_length, 
         ux, uy, uz = geom_xmat[g, 2], geom_xmat[g, 5], geom_xmat[g, 8]
         cx, cy, cz = geom_xpos[g, 0], geom_xpos[g, 1], geom_xpos[g, 2]
         r, h, tilt = radius[k], half_length[k], abs(uz)
-        if tilt > level or cz + r * np.sqrt(max(1.0 - tilt * tilt, 0.0)) + h * tilt < height - r:
+        if tilt > level or cylinder_top(cz, uz, r, h) < height - r:
             continue
         along = (px - cx) * ux + (py - cy) * uy + (pz - cz) * uz
         if abs(along) > h:

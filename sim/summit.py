@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ._kernels import summit_piece_under
+from ._kernels import cylinder_tops, summit_piece_under
 
 __all__ = ["Summit"]
 
@@ -54,7 +54,7 @@ class Summit:
             raise ValueError("a summit needs at least one piece")
         ids = np.array(ids, dtype=np.intp)
         radius, half = model.geom_size[ids, 0].copy(), model.geom_size[ids, 1].copy()
-        tops = _tops(data, ids, radius, half)
+        tops = cylinder_tops(data.geom_xpos, data.geom_xmat, ids, radius, half)
         lying = np.abs(data.geom_xmat[ids, 8]) <= _LEVEL
         if not lying.any():
             raise ValueError("no piece of the heap lies within 30 deg of level")
@@ -70,8 +70,3 @@ class Summit:
                                self.radius, self.half_length, self.height, _LEVEL)
         return None if k < 0 else int(k)
 
-
-def _tops(data, ids, radius, half_length):
-    """Highest point of each cylinder geom ``ids`` above the ground, m."""
-    axis_z = np.abs(data.geom_xmat[ids, 8])
-    return data.geom_xpos[ids, 2] + radius * np.sqrt(np.clip(1.0 - axis_z ** 2, 0.0, 1.0)) + half_length * axis_z
