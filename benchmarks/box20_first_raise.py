@@ -76,15 +76,6 @@ class _SideCamera:
             self.renderer.close()
 
 
-class _Both:
-    def __init__(self, *observers):
-        self.observers = observers
-
-    def __call__(self, model, data):
-        for observer in self.observers:
-            observer(model, data)
-
-
 def _moments(rows: dict, log) -> dict[str, float]:
     """The four times the frames show, from a first run's trace and decision log, s."""
     t = rows["time"]

@@ -32,11 +32,15 @@ FRICTIONS = (0.5, 0.7)
 class _TipRecorder(CornerRecorder):
     """:class:`CornerRecorder` plus the antenna tip's position and whether it touches (tip_x, tip_z m, tip_touch)."""
 
+    def __init__(self):
+        super().__init__()
+        self.tips = []
+        self._tip = None
+
     def __call__(self, model, data):
         super().__call__(model, data)
-        if not hasattr(self, "_tip"):
+        if self._tip is None:
             self._tip = model.geom(ANTENNA_TIP_GEOM).id
-            self.tips = []
         touching = any(self._tip in (c.geom1, c.geom2) for c in data.contact[:data.ncon])
         x, _, z = data.geom_xpos[self._tip]
         self.tips.append((x, z, touching))
