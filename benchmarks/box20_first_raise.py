@@ -76,10 +76,9 @@ class _SideCamera:
             self.renderer.close()
 
 
-def _moments(rows: dict, log) -> dict[str, float]:
-    """The four times the frames show, from a first run's trace and decision log, s."""
+def _moments(rows: dict, decisions: dict) -> dict[str, float]:
+    """The four times the frames show, from a first run's trace and decision log arrays, s."""
     t = rows["time"]
-    decisions = log.arrays()
     d_time, branch = decisions["time"][decisions["decision"]], decisions["branch"][decisions["decision"]]
     no_hit = d_time[branch == "no-hit"]
     t_no_hit = float(no_hit[0]) if len(no_hit) else float(t[len(t) // 4])
@@ -105,7 +104,8 @@ def main() -> None:
     recorder = CornerRecorder()
     first = run_trial(config, observer=recorder)             # finds the moments to show
     rows = recorder.arrays()
-    moments = _moments(rows, first.log)
+    decisions = first.log.arrays()
+    moments = _moments(rows, decisions)
     camera = _SideCamera(moments.values())
     second = run_trial(config, observer=camera)             # the same trial (deterministic)
     camera.close()
@@ -149,15 +149,16 @@ def main() -> None:
     ax.axhline(0, color="0.5", lw=0.8)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("cm")
-    decisions = first.log.arrays()
-    times, branches = decisions["time"], decisions["branch"]
-    pitch = decisions["pitch_joint"] == 1
-    for i in range(len(times) - 1):
-        if not (t[window][0] <= times[i] <= t[window][-1]):
-            continue
-        colour = "tab:red" if pitch[i] else _BRANCH_COLOURS.get(str(branches[i]))
-        if colour:
-            ax.axvspan(times[i], times[i + 1], color=colour, alpha=0.12, lw=0)
+    times = decisions["time"]
+    colours = ["tab:red" if pitch else _BRANCH_COLOURS.get(str(branch))
+               for branch, pitch in zip(decisions["branch"], decisions["pitch_joint"] == 1)]
+    shown = np.flatnonzero((times >= t[window][0]) & (times <= t[window][-1]))
+    start = shown[0]
+    for i in shown[1:]:                       # one span per run of ticks of one colour
+        if colours[i] != colours[start] or i == shown[-1]:
+            if colours[start]:
+                ax.axvspan(times[start], times[i], color=colours[start], alpha=0.12, lw=0)
+            start = i
     twin = ax.twinx()
     twin.plot(t[window], rows["head_angle"][window], color="C3", lw=0.8, label="head joint angle")
     twin.set_ylabel("head joint angle (deg)", color="C3")
