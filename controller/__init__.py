@@ -4,11 +4,12 @@ Needs only numpy and the design description (``climbcap.design``, ``climbcap.gai
 it never imports mujoco, pinocchio or casadi, so it runs on a robot's onboard computer.
 """
 
-from .controllers import (CONTROLLER_NAMES, FeedbackConfig, FeedbackController, OpenLoopController,
-                          make_controller)
+from .controllers import (CONTROLLER_NAMES, SIM_RAISE_GAIN, FeedbackConfig, FeedbackController,
+                          OpenLoopController, make_controller, sim_feedback_config)
 from .estimator import (ANTENNA_AMPLITUDE, ANTENNA_FREQUENCY, AntennaEstimate, AntennaEstimator,
                         extreme_means, probe_angle, tip_height)
-from .laws import CM_PER_DEG, HeadCommand, HeadController, PitchDownCommand, PitchDownController
+from .laws import (CM_PER_DEG, PITCH_SELECTIONS, HeadCommand, HeadController, PitchDownCommand,
+                   PitchDownController)
 from .log import DecisionLog
 from .plant import (CAPACITANCE_MAX, FSR_MAX, Controller, JointLayout, JointTargets, Plant,
                     SensorError, SensorFrame)
@@ -17,10 +18,11 @@ from .replay import ReplayResult, replay
 from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
 
 __all__ = [
-    "CONTROLLER_NAMES", "FeedbackConfig", "FeedbackController", "OpenLoopController", "make_controller",
+    "CONTROLLER_NAMES", "SIM_RAISE_GAIN", "FeedbackConfig", "FeedbackController", "OpenLoopController",
+    "make_controller", "sim_feedback_config",
     "ANTENNA_AMPLITUDE", "ANTENNA_FREQUENCY", "AntennaEstimate", "AntennaEstimator",
     "extreme_means", "probe_angle", "tip_height",
-    "CM_PER_DEG", "HeadCommand", "HeadController", "PitchDownCommand", "PitchDownController",
+    "CM_PER_DEG", "PITCH_SELECTIONS", "HeadCommand", "HeadController", "PitchDownCommand", "PitchDownController",
     "DecisionLog", "CAPACITANCE_MAX", "FSR_MAX", "Controller", "JointLayout", "JointTargets",
     "Plant", "SensorError", "SensorFrame", "DutyFactorTracker", "SensingConfig",
     "antenna_hit", "foot_contact", "Recording", "RecordingError", "read_frames", "write_frames",

@@ -37,7 +37,7 @@ from .plant import JointLayout, JointTargets, SensorFrame
 from .sensing import DutyFactorTracker, SensingConfig, antenna_hit
 
 __all__ = ["OpenLoopController", "FeedbackController", "FeedbackConfig", "CONTROLLER_NAMES",
-           "make_controller"]
+           "SIM_RAISE_GAIN", "make_controller", "sim_feedback_config"]
 
 _NAN = float("nan")
 
@@ -200,14 +200,30 @@ class FeedbackController(_TemplateController):
             pitch_angle, flag)
 
 
-CONTROLLER_NAMES = ("feedback", "open-loop", "open-loop-flat")
+SIM_RAISE_GAIN = 4.0
+"""K_p1 of ``feedback-sim``, deg per cm (the paper's is 2)."""
+
+
+def sim_feedback_config(design: RobotDesign) -> FeedbackConfig:
+    """The ``feedback-sim`` controller's configuration: the paper's controller with the two
+    choices the simulated robot needs on the 20 cm box (docs/sim_model.md), the raise gain
+    K_p1 = :data:`SIM_RAISE_GAIN` instead of 2 and the pitch-down's ``"rearmost-supported"``
+    selection instead of the smallest floating index. Every other value is the paper's."""
+    return FeedbackConfig(head=HeadController.for_design(design, k_raise=SIM_RAISE_GAIN),
+                          pitch_down=PitchDownController.for_design(design, selection="rearmost-supported"))
+
+
+CONTROLLER_NAMES = ("feedback", "open-loop", "open-loop-flat", "feedback-sim")
 """Names accepted by :func:`make_controller` (and the CLI's ``--controller``)."""
 
 
 def make_controller(name: str, design: RobotDesign, gait: GaitParameters = PAPER_GAIT):
-    """``feedback``, ``open-loop`` (with the vertical wave) or ``open-loop-flat`` (without)."""
+    """``feedback`` (the paper's), ``feedback-sim`` (:func:`sim_feedback_config`),
+    ``open-loop`` (with the vertical wave) or ``open-loop-flat`` (without)."""
     if name == "feedback":
         return FeedbackController(design, gait)
+    if name == "feedback-sim":
+        return FeedbackController(design, gait, sim_feedback_config(design))
     if name in ("open-loop", "open-loop-flat"):
         return OpenLoopController(design, gait, vertical=(name == "open-loop"))
     raise ValueError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {name!r}")

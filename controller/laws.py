@@ -17,6 +17,15 @@ selects the vertical joint ahead of it, body pitch joint ``i - 1``, which is com
 ``A_p sin(4 tau) - theta_p`` (the paper lists theta_p = pi/6 and calls it a negative
 constant: the bias is downward). When that joint is the head joint, this controller
 has priority.
+
+Which floating segment it serves is :attr:`PitchDownController.selection`. The paper's
+rule, ``"smallest"``, takes the smallest index: the segment nearest the edge when the
+floating segments are the ones hanging off it. ``"rearmost-supported"`` takes the
+rearmost floating segment whose segment ahead is not floating (the one hanging from a
+standing segment). The two agree when the floating segments from index 2 on form one run
+behind a standing segment; they differ when a segment on top floats too (in the
+simulator, segments 1 and 2 lifted off the top of a 20 cm box by segment 3, high-centred
+on its near edge: docs/sim_model.md).
 """
 
 from __future__ import annotations
@@ -25,10 +34,14 @@ import math
 from dataclasses import dataclass
 
 
-__all__ = ["CM_PER_DEG", "HeadController", "HeadCommand", "PitchDownController", "PitchDownCommand"]
+__all__ = ["CM_PER_DEG", "HeadController", "HeadCommand", "PitchDownController", "PitchDownCommand",
+           "PITCH_SELECTIONS"]
 
 CM_PER_DEG = 100.0 * math.pi / 180.0
 """rad per metre for a paper gain of 1 (degrees per centimetre)."""
+
+PITCH_SELECTIONS = ("smallest", "rearmost-supported")
+"""Rules for :attr:`PitchDownController.selection`; the first is the paper's."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +102,13 @@ class PitchDownController:
     frequency: float = 4.0
     lower: float = -math.pi / 2
     upper: float = math.pi / 2
+    selection: str = "smallest"
+    """Which floating segment is served: ``"smallest"`` (the paper) or
+    ``"rearmost-supported"`` (see the module docs)."""
+
+    def __post_init__(self):
+        if self.selection not in PITCH_SELECTIONS:
+            raise ValueError(f"selection must be one of {', '.join(PITCH_SELECTIONS)}, got {self.selection!r}")
 
     @classmethod
     def for_design(cls, design, **params) -> "PitchDownController":
@@ -97,10 +117,15 @@ class PitchDownController:
 
     def select(self, floating) -> tuple[int | None, int | None]:
         """(segment, joint) chosen from floating segment indices (1-based)."""
-        candidates = [int(i) for i in floating if int(i) >= 2]
-        if not candidates:
+        floating = {int(i) for i in floating}
+        if self.selection == "smallest":
+            candidates = [i for i in floating if i >= 2]
+            segment = min(candidates, default=None)
+        else:
+            candidates = [i for i in floating if i >= 2 and i - 1 not in floating]
+            segment = max(candidates, default=None)
+        if segment is None:
             return None, None
-        segment = min(candidates)
         return segment, segment - 1
 
     def angle(self, phase: float) -> float:

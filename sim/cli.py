@@ -24,6 +24,10 @@ CONTROLLERS = {
                 "ignores --vertical-wave",
     "open-loop": "the wave templates only: without --vertical-wave A_v = 0 (runs "
                  "open-loop-flat), with it the vertical wave (runs open-loop)",
+    "feedback-sim": "the feedback controller with the two values the simulated robot needs on "
+                    "the 20 cm box: K_p1 = 4 deg/cm (the paper: 2) and the pitch-down serving the "
+                    "rearmost floating segment that hangs from a standing one (docs/sim_model.md); "
+                    "with --scenario it replaces a feedback scenario's controller",
 }
 
 HEIGHT_FIELDS = {"box": "height", "cylinders": "height", "pile": "max_height"}
@@ -85,8 +89,8 @@ and one line on stderr, before the trial runs."""
 def add_sim_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``sim`` command to ``subparsers`` (from ``add_subparsers``)."""
     import textwrap
-    controllers = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:10} ",
-                                          subsequent_indent=" " * 13, break_on_hyphens=False)
+    controllers = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:13} ",
+                                          subsequent_indent=" " * 16, break_on_hyphens=False)
                             for name, text in CONTROLLERS.items())
     from .scenarios import SCENARIOS
     scenarios = "\n".join(textwrap.fill(f"{sc.description} [{sc.paper}]", 88,
@@ -112,7 +116,7 @@ def add_sim_parser(subparsers) -> argparse.ArgumentParser:
                    help="the obstacle's height, m (box, cylinders: height; pile: max_height; "
                         f"default {DEFAULT_HEIGHT:g} where the kind needs one)")
     p.add_argument("--controller", metavar="NAME", default=None,
-                   help="feedback or open-loop (default: feedback)")
+                   help="feedback, feedback-sim or open-loop (default: feedback; see below)")
     p.add_argument("--vertical-wave", action="store_true",
                    help="open-loop with the vertical body wave (A_v, controller open-loop); "
                         "without it open-loop runs with A_v = 0 (open-loop-flat); feedback "
@@ -224,12 +228,12 @@ def _obstacle(spec: str, height_text):
 
 def _controller(args) -> str:
     name = args.controller.strip().lower()
-    if name == "feedback":
-        return "feedback"
+    if name in ("feedback", "feedback-sim"):
+        return name
     if name == "open-loop":
         return "open-loop" if args.vertical_wave else "open-loop-flat"
     hint = " (open-loop without --vertical-wave runs it)" if name == "open-loop-flat" else ""
-    raise _error(f"--controller must be feedback or open-loop, got {args.controller!r}{hint}")
+    raise _error(f"--controller must be feedback, feedback-sim or open-loop, got {args.controller!r}{hint}")
 
 
 def _check_plot_path(path: str):
@@ -414,17 +418,20 @@ def _cmd_sim(args) -> int:
     if args.scenario is not None:
         from .scenarios import scenario
         chosen = scenario(args.scenario)
+        variant = args.controller is not None and args.controller.strip().lower() == "feedback-sim" \
+            and chosen.controller == "feedback"
         given = [flag for flag, value in (("--obstacle", args.obstacle), ("--height", args.height),
-                                          ("--controller", args.controller), ("--cycles", args.cycles),
+                                          ("--controller", None if variant else args.controller),
+                                          ("--cycles", args.cycles),
                                           ("--vertical-amplitude", args.vertical_amplitude))
                  if value is not None] + (["--vertical-wave"] if args.vertical_wave else [])
         if given:
-            raise _error(f"--scenario {chosen.name} sets the obstacle, controller, A_v and cycles; "
-                         f"drop {', '.join(given)}")
+            raise _error(f"--scenario {chosen.name} sets the obstacle, controller, A_v and cycles "
+                         f"(a feedback scenario takes --controller feedback-sim); drop {', '.join(given)}")
         if args.randomize and (args.start_offset is not None or args.yaw is not None):
             raise _error("--randomize draws the start offset and heading; drop --start-offset/--yaw")
         obstacle, obstacle_spec = _obstacle(chosen.obstacle, None)
-        controller, cycles = chosen.controller, float(chosen.cycles)
+        controller, cycles = ("feedback-sim" if variant else chosen.controller), float(chosen.cycles)
     else:
         if args.randomize:
             raise _error("--randomize goes with --scenario")
@@ -452,7 +459,8 @@ def _cmd_sim(args) -> int:
                      "record the trial with --video out.mp4 instead")
     try:
         if chosen is not None:
-            config = chosen.trial(design, gait, seed, randomize=args.randomize)
+            config = dataclasses.replace(chosen.trial(design, gait, seed, randomize=args.randomize),
+                                         controller=controller)
             if not args.randomize:
                 config = dataclasses.replace(config, start_offset=start_offset, yaw=yaw)
         else:
@@ -541,6 +549,10 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--scenarios", metavar="LIST", help="comma-separated scenario names (default: see below)")
     p.add_argument("--design", metavar="DESIGN", default="paper",
                    help="design file (TOML) or preset name (default: paper)")
+    p.add_argument("--feedback", metavar="NAME", default="feedback",
+                   help="controller of the feedback scenarios: feedback (the paper's, default) or "
+                        "feedback-sim (K_p1 = 4 and the simulator's pitch-down selection; "
+                        "docs/sim_model.md)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(func=_cmd_reproduce)
@@ -566,8 +578,11 @@ def _cmd_reproduce(args) -> int:
         raise _error("--scenarios names no scenario")
     for name in names:
         scenario(name)                      # unknown names fail before anything runs
+    from .reproduce import FEEDBACK_CONTROLLERS
+    if args.feedback not in FEEDBACK_CONTROLLERS:
+        raise _error(f"--feedback must be one of {', '.join(FEEDBACK_CONTROLLERS)}, got {args.feedback!r}")
     result = reproduce(args.out, trials=int(trials), workers=workers, scenarios=names, design=args.design,
-                       plots=not args.no_plots, progress=None)
+                       plots=not args.no_plots, progress=None, feedback=args.feedback)
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
     else:

@@ -21,13 +21,15 @@ the far edge, the trial's success, is marked).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["DEFAULT_SCENARIOS", "ScenarioResult", "ReproductionResult", "reproduce", "scenario_spec"]
+__all__ = ["DEFAULT_SCENARIOS", "FEEDBACK_CONTROLLERS", "ScenarioResult", "ReproductionResult", "reproduce",
+           "scenario_spec"]
 
 DEFAULT_SCENARIOS = ("box-15", "box-20", "cylinders-15", "cylinders-25", "two-obstacles", "pile", "pipe",
                      "open-loop-box-15-14", "open-loop-box-20-14")
@@ -36,10 +38,20 @@ DEFAULT_SCENARIOS = ("box-15", "box-20", "cylinders-15", "cylinders-25", "two-ob
 _YAW = math.radians(3.0)
 
 
-def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float = 0.5) -> dict:
+FEEDBACK_CONTROLLERS = ("feedback", "feedback-sim")
+"""Controllers a reproduction can run its feedback scenarios with: the paper's, or the one
+with the simulator's two values (:func:`controller.sim_feedback_config`)."""
+
+
+def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float = 0.5,
+                  feedback: str = "feedback") -> dict:
     """The sweep spec (a dict for :func:`sim.sweep.spec_from_dict`) of ``trials``
-    randomized runs of ``scenario`` (a :class:`sim.scenarios.Scenario`)."""
-    axes = {"controller": [scenario.controller], "seed": f"range({trials})", "cycles": float(scenario.cycles),
+    randomized runs of ``scenario`` (a :class:`sim.scenarios.Scenario`); a feedback
+    scenario runs controller ``feedback`` (:data:`FEEDBACK_CONTROLLERS`)."""
+    if feedback not in FEEDBACK_CONTROLLERS:
+        raise ValueError(f"feedback must be one of {', '.join(FEEDBACK_CONTROLLERS)}, got {feedback!r}")
+    controller = feedback if scenario.controller == "feedback" else scenario.controller
+    axes = {"controller": [controller], "seed": f"range({trials})", "cycles": float(scenario.cycles),
             "start_offset": "uniform(-0.02,0.02)", "yaw": f"uniform({-_YAW!r},{_YAW!r})",
             "mu": f"uniform({0.9 * mu!r},{1.1 * mu!r})"}
     if scenario.vertical_amplitude is not None:
@@ -78,6 +90,8 @@ class ReproductionResult:
     ran: int
     skipped: int
     files: dict[str, Path] = field(default_factory=dict)
+    feedback: str = "feedback"
+    """The controller the feedback scenarios ran with."""
 
     def markdown(self) -> str:
         lines = ["| scenario | paper | simulation | Wilson 95 % | mean time to cross | outcomes |",
@@ -91,13 +105,15 @@ class ReproductionResult:
         return "\n".join(lines)
 
     def as_dict(self) -> dict:
-        return {"scenarios": [r.as_dict() for r in self.scenarios], "wall_time_s": self.wall_time,
+        return {"scenarios": [r.as_dict() for r in self.scenarios], "feedback_controller": self.feedback,
+                "wall_time_s": self.wall_time,
                 "ran": self.ran, "skipped": self.skipped, "db": str(self.out / "reproduce.db")}
 
 
 def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCENARIOS, design: str = "paper",
-              plots: bool = True, progress: bool | None = None) -> ReproductionResult:
-    """Run (or resume) the reproduction into folder ``out``; see the module docs."""
+              plots: bool = True, progress: bool | None = None, feedback: str = "feedback") -> ReproductionResult:
+    """Run (or resume) the reproduction into folder ``out``; see the module docs. ``feedback``
+    is the controller of the feedback scenarios (:data:`FEEDBACK_CONTROLLERS`)."""
     from sim.sweep import make_engine, run_sweeps, spec_from_dict, wilson_interval
     from sim.sweep.store import ResultStore
 
@@ -106,7 +122,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     db = out / "reproduce.db"
-    specs = [spec_from_dict(scenario_spec(s, design, trials)) for s in chosen]   # all checked first
+    specs = [spec_from_dict(scenario_spec(s, design, trials, feedback=feedback)) for s in chosen]  # all checked first
     plans = [spec.plan() for spec in specs]
     start = time.perf_counter()
     ran = skipped = 0
@@ -132,12 +148,15 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
                 s.name, s.description, s.paper, s.paper_successes, len(rows), len(wins),
                 tuple(wilson_interval(len(wins), len(rows))), sum(times) / len(times) if times else None,
                 outcomes, [r["key"] for r in rows]))
-        result = ReproductionResult(results, out, time.perf_counter() - start, ran, skipped)
+        result = ReproductionResult(results, out, time.perf_counter() - start, ran, skipped, feedback=feedback)
         if plots:
-            result.files.update(_plots(store, results, out, specs[0].design, specs[0].gait))
+            result.files.update(_plots(store, results, out, specs[0].design, specs[0].gait, feedback))
     result.files["markdown"] = out / "reproduce.md"
     result.files["json"] = out / "reproduce.json"
-    result.files["markdown"].write_text("# Reproduction: paper vs simulation\n\n" + result.markdown() + "\n")
+    note = "" if feedback == "feedback" else (
+        f"The feedback scenarios ran with controller `{feedback}`: the paper's controller with the "
+        "simulator's K_p1 = 4 deg/cm and pitch-down selection (docs/sim_model.md).\n\n")
+    result.files["markdown"].write_text("# Reproduction: paper vs simulation\n\n" + note + result.markdown() + "\n")
     result.files["json"].write_text(json.dumps(result.as_dict(), indent=2) + "\n")
     return result
 
@@ -152,7 +171,7 @@ def _mode(scenario, row: dict) -> str:
     return row["outcome"]
 
 
-def _plots(store, results, out: Path, design, gait) -> dict[str, Path]:
+def _plots(store, results, out: Path, design, gait, feedback: str = "feedback") -> dict[str, Path]:
     import matplotlib.pyplot as plt
 
     from .plots import plot_decisions, save           # the Agg backend: no screen needed
@@ -179,7 +198,8 @@ def _plots(store, results, out: Path, design, gait) -> dict[str, Path]:
         from .trial import run_trial
         # the reproduced design, through all 14 cycles: the segments behind the head climb
         # after it passes the far edge, and Fig. 8 shows the floating index walk to the tail
-        trial = run_trial(scenario("box-15").trial(design, gait, seed=0), through=True)
+        config = dataclasses.replace(scenario("box-15").trial(design, gait, seed=0), controller=feedback)
+        trial = run_trial(config, through=True)
         events = [] if trial.time_to_success is None else [("head past the far edge", trial.time_to_success)]
         files["fig8"] = save(plot_decisions(trial.log, trial.series, events=events), out / "fig8_box15.png")
     return files

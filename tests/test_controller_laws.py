@@ -4,6 +4,7 @@ the pitch-down priority on the head joint, every command finite and within limit
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -122,6 +123,40 @@ def test_pitch_down_picks_smallest_floating_index_at_least_2(floating, phase):
     cmd = pd.command(floating, phase)
     assert (cmd.segment, cmd.joint) == (segment, joint)
     assert (cmd.angle is None) == (joint is None)
+
+
+@given(floating=st.lists(st.integers(1, 8), max_size=8, unique=True), phase=st.floats(-100, 100))
+def test_rearmost_supported_serves_the_rearmost_segment_hanging_from_a_standing_one(floating, phase):
+    pd = PitchDownController(selection="rearmost-supported")
+    segment, joint = pd.select(np.array(floating, dtype=int))
+    hanging = [i for i in floating if i >= 2 and i - 1 not in floating]
+    if not hanging:
+        assert segment is None and joint is None
+    else:
+        assert segment in floating and segment - 1 not in floating and joint == segment - 1
+        assert all(i <= segment for i in hanging)
+    cmd = pd.command(floating, phase)
+    assert (cmd.segment, cmd.joint) == (segment, joint)
+
+
+@given(front=st.integers(2, 8), length=st.integers(1, 7))
+def test_the_two_selections_agree_on_one_run_behind_a_standing_segment(front, length):
+    """The paper's picture: the floating segments are one run hanging off the edge behind a
+    standing segment; there "smallest" and "rearmost-supported" serve the same segment."""
+    floating = list(range(front, front + length))
+    paper, sim = PitchDownController(), PitchDownController(selection="rearmost-supported")
+    assert paper.select(floating) == sim.select(floating) == (front, front - 1)
+
+
+def test_the_selections_differ_where_a_segment_on_top_floats_too():
+    paper, sim = PitchDownController(), PitchDownController(selection="rearmost-supported")
+    assert paper.select([2, 4]) == (2, 1) and sim.select([2, 4]) == (4, 3)
+    assert paper.select([1, 2]) == (2, 1) and sim.select([1, 2]) == (None, None)
+
+
+def test_an_unknown_selection_is_rejected():
+    with pytest.raises(ValueError, match="selection"):
+        PitchDownController(selection="largest")
 
 
 def test_segment_1_floating_alone_selects_nothing():
@@ -330,3 +365,20 @@ def test_template_targets_are_the_template_then_the_overrides_then_the_limits(pa
     np.maximum(q, layout.lower, out=q)
     np.minimum(q, layout.upper, out=q)
     np.testing.assert_array_equal(got, q)
+
+
+# ---------------------------------------------------------------------------------------
+# The controllers by name.
+# ---------------------------------------------------------------------------------------
+
+def test_feedback_sim_is_the_papers_controller_with_two_values_changed(paper):
+    from controller import SIM_RAISE_GAIN, make_controller
+    ours, theirs = make_controller("feedback-sim", paper), make_controller("feedback", paper)
+    assert ours.head.k_raise == SIM_RAISE_GAIN == 4.0 and theirs.head.k_raise == 2.0
+    assert ours.pitch_down.selection == "rearmost-supported" and theirs.pitch_down.selection == "smallest"
+    assert ours.head.a == theirs.head.a == paper.head_joint_height
+    assert dataclasses.replace(ours.head, k_raise=2.0) == theirs.head
+    assert dataclasses.replace(ours.pitch_down, selection="smallest") == theirs.pitch_down
+    assert ours.config.sensing == theirs.config.sensing
+    assert ours.config.decision_interval == theirs.config.decision_interval
+    assert ours.config.antenna_window == theirs.config.antenna_window

@@ -36,6 +36,7 @@ def test_reproduce_writes_the_table_and_resumes(tmp_path, capsys):
     (["--trials", "2.5"], "--trials"),
     (["--workers", "0"], "--workers"),
     (["--scenarios", ","], "names no scenario"),
+    (["--feedback", "open-loop"], "--feedback"),
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, argv, needle):
     code, _, err = run(capsys, "reproduce", "--out", str(tmp_path / "x"), *argv)
@@ -78,3 +79,14 @@ def test_the_fig8_trial_is_of_the_reproduced_design(tmp_path, monkeypatch):
     result = reproduce(tmp_path / "rep", trials=1, scenarios=("open-loop-box-5", "box-15"), design=str(four),
                        progress=False)
     assert result.files["fig8"].exists() and seen[-1] == 4
+
+
+def test_feedback_sim_replaces_the_controller_of_the_feedback_scenarios_only():
+    from sim.reproduce import scenario_spec
+    from sim.scenarios import scenario
+    for name, paper, ours in [("box-20", "feedback", "feedback-sim"), ("pipe", "feedback", "feedback-sim"),
+                              ("open-loop-box-20-14", "open-loop", "open-loop")]:
+        assert scenario_spec(scenario(name))["axes"]["controller"] == [paper]
+        assert scenario_spec(scenario(name), feedback="feedback-sim")["axes"]["controller"] == [ours]
+    with pytest.raises(ValueError, match="feedback must be one of"):
+        scenario_spec(scenario("box-20"), feedback="pid")

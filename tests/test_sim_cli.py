@@ -138,7 +138,7 @@ def test_plot_and_video(tmp_path, capsys):
     (["--height", "0.1", "--obstacle", "two-boxes"], ["first", "second"]),
     (["--height", "0.1", "--obstacle", "none"], ["flat ground"]),
     (["--obstacle", "cylinders", "--height", "0.05"], ["cylinders.height must be >= tube_diameter"]),
-    (["--controller", "pid"], ["--controller must be feedback or open-loop", "'pid'"]),
+    (["--controller", "pid"], ["--controller must be feedback, feedback-sim or open-loop", "'pid'"]),
     (["--controller", "open-loop-flat"], ["without --vertical-wave runs it"]),
     (["--controller", "open-loop", "--vertical-amplitude", "0.3"], ["add --vertical-wave"]),
     (["--vertical-amplitude", "-0.1"], ["--vertical-amplitude must be a finite number >= 0 rad"]),

@@ -50,6 +50,7 @@ def test_unknown_scenario_names_the_known_ones():
     (["sim", "--scenario", "box-99"], "unknown scenario"),
     (["sim", "--scenario", "box-15", "--height", "0.2"], "drop --height"),
     (["sim", "--scenario", "box-15", "--controller", "open-loop"], "drop --controller"),
+    (["sim", "--scenario", "open-loop-box-5", "--controller", "feedback-sim"], "drop --controller"),
     (["sim", "--scenario", "box-15", "--randomize", "--yaw", "0.1"], "--randomize draws"),
     (["sim", "--randomize"], "--randomize goes with --scenario"),
 ])
@@ -64,3 +65,19 @@ def test_scenario_cli_runs_and_reports_the_paper(capsys):
     summary = json.loads(out)
     assert code == 0 and summary["scenario"] == "open-loop-box-5" and summary["paper"] == "passes"
     assert summary["controller"] == "open-loop-flat" and summary["cycles"] == 10
+
+
+def test_feedback_sim_climbs_the_20_cm_box_where_the_papers_values_do_not(capsys):
+    """The reproduction's seed 0 of the 20 cm box: the paper's K_p1 and pitch-down
+    selection stall at the face; feedback-sim's (docs/sim_model.md) climb it. A real
+    14-cycle trial each (about 2 s)."""
+    import json
+    runs = {}
+    for extra in ([], ["--controller", "feedback-sim"]):
+        code, out, err = run(capsys, "sim", "--scenario", "box-20", "--randomize", "--seed", "0", "--json", *extra)
+        assert code == 0, err
+        summary = json.loads(out)
+        runs[summary["controller"]] = summary
+    assert set(runs) == {"feedback", "feedback-sim"}
+    assert runs["feedback"]["outcome"] == "timeout" and runs["feedback"]["final_head_m"][0] < 0.0
+    assert runs["feedback-sim"]["outcome"] == "success" and runs["feedback-sim"]["scenario"] == "box-20"
