@@ -294,3 +294,14 @@ def test_trials_and_a_seed_axis_conflict():
     with pytest.raises(SweepSpecError, match="both set the seeds") as info:
         spec_from_dict(_spec(trials=2, axes={"seed": [4, 5]}))
     assert info.value.field == "trials"
+
+
+@pytest.mark.parametrize("name", ["limit_check.toml", "limit_check_feedback_sim.toml"])
+def test_the_documented_limit_checks_load_with_their_controller_and_seeds(name):
+    from pathlib import Path
+    docs = Path(__file__).resolve().parent.parent / "docs"
+    spec = load_spec(docs / name)
+    trials = spec.plan().trials
+    assert {t.config["controller"] for t in trials} == {"feedback" if name == "limit_check.toml" else "feedback-sim"}
+    per_point = 4 if name == "limit_check.toml" else 10
+    assert len(trials) == 13 * 3 * 3 * per_point
