@@ -116,6 +116,10 @@ class FeedbackConfig:
     """Antenna history window T, rad of gait phase (one probing oscillation)."""
     antenna_amplitude: float = ANTENNA_AMPLITUDE
     antenna_frequency: float = ANTENNA_FREQUENCY
+    raise_priority: bool = False
+    """True: while the head law raises the head (its "raise" branch) the pitch-down
+    controller does not take the head joint. False (the paper): the pitch-down controller
+    has priority on the head joint always."""
 
 
 class FeedbackController(_TemplateController):
@@ -188,6 +192,8 @@ class FeedbackController(_TemplateController):
         command = self.head.command(est.z_max, est.z_min)
         self._head_angle, self._branch = command.angle, command.branch
         segment, joint = self.pitch_down.select(self.duty.floating())
+        if joint == 1 and command.branch == "raise" and self.config.raise_priority:
+            segment = joint = None                              # the raise keeps the head joint
         self._floating, self._pitch_joint = segment or 0, joint or 0
         self._overrides[2, 0] = self.layout.pitch_index(joint) if joint else -1
 
@@ -205,12 +211,15 @@ SIM_RAISE_GAIN = 4.0
 
 
 def sim_feedback_config(design: RobotDesign) -> FeedbackConfig:
-    """The ``feedback-sim`` controller's configuration: the paper's controller with the two
-    choices the simulated robot needs on the 20 cm box (docs/sim_model.md), the raise gain
-    K_p1 = :data:`SIM_RAISE_GAIN` instead of 2 and the pitch-down's ``"rearmost-supported"``
-    selection instead of the smallest floating index. Every other value is the paper's."""
+    """The ``feedback-sim`` controller's configuration: the paper's controller with the three
+    choices the simulated robot needs on the 17.5 and 20 cm boxes (docs/sim_model.md): the
+    raise gain K_p1 = :data:`SIM_RAISE_GAIN` instead of 2, the pitch-down's
+    ``"rearmost-supported"`` selection instead of the smallest floating index, and the head
+    law keeping the head joint while it raises the head (``raise_priority``). Every other
+    value is the paper's."""
     return FeedbackConfig(head=HeadController.for_design(design, k_raise=SIM_RAISE_GAIN),
-                          pitch_down=PitchDownController.for_design(design, selection="rearmost-supported"))
+                          pitch_down=PitchDownController.for_design(design, selection="rearmost-supported"),
+                          raise_priority=True)
 
 
 CONTROLLER_NAMES = ("feedback", "open-loop", "open-loop-flat", "feedback-sim")

@@ -21,11 +21,11 @@ has priority.
 Which floating segment it serves is :attr:`PitchDownController.selection`. The paper's
 rule, ``"smallest"``, takes the smallest index: the segment nearest the edge when the
 floating segments are the ones hanging off it. ``"rearmost-supported"`` takes the
-rearmost floating segment whose segment ahead is not floating (the one hanging from a
-standing segment). The two agree when the floating segments from index 2 on form one run
-behind a standing segment; they differ when a segment on top floats too (in the
-simulator, segments 1 and 2 lifted off the top of a 20 cm box by segment 3, high-centred
-on its near edge: docs/sim_model.md).
+rearmost floating segment whose segment ahead stands (the one hanging from a standing
+segment); the head counts as standing, since, as in the paper, the head's own duty
+factor is not read. The two agree when the floating segments from index 2 on form one
+run; they differ when a segment on top floats too (in the simulator, segment 2 lifted
+off the top of a 20 cm box by segment 3, high-centred on its near edge: docs/sim_model.md).
 """
 
 from __future__ import annotations
@@ -104,7 +104,8 @@ class PitchDownController:
     upper: float = math.pi / 2
     selection: str = "smallest"
     """Which floating segment is served: ``"smallest"`` (the paper) or
-    ``"rearmost-supported"`` (see the module docs)."""
+    ``"rearmost-supported"`` (the rearmost one whose segment ahead is the head or does not
+    float; see the module docs)."""
 
     def __post_init__(self):
         if self.selection not in PITCH_SELECTIONS:
@@ -122,7 +123,7 @@ class PitchDownController:
             candidates = [i for i in floating if i >= 2]
             segment = min(candidates, default=None)
         else:
-            candidates = [i for i in floating if i >= 2 and i - 1 not in floating]
+            candidates = [i for i in floating if i == 2 or (i > 2 and i - 1 not in floating)]
             segment = max(candidates, default=None)
         if segment is None:
             return None, None

@@ -24,10 +24,11 @@ CONTROLLERS = {
                 "ignores --vertical-wave",
     "open-loop": "the wave templates only: without --vertical-wave A_v = 0 (runs "
                  "open-loop-flat), with it the vertical wave (runs open-loop)",
-    "feedback-sim": "the feedback controller with the two values the simulated robot needs on "
-                    "the 20 cm box: K_p1 = 4 deg/cm (the paper: 2) and the pitch-down serving the "
-                    "rearmost floating segment that hangs from a standing one (docs/sim_model.md); "
-                    "with --scenario it replaces a feedback scenario's controller",
+    "feedback-sim": "the feedback controller with the three choices the simulated robot needs "
+                    "on the 20 cm box: K_p1 = 4 deg/cm (the paper: 2), the pitch-down serving the "
+                    "rearmost floating segment that hangs from a standing one, and the head law "
+                    "keeping the head joint while it raises the head (docs/sim_model.md); with "
+                    "--scenario it replaces a feedback scenario's controller",
 }
 
 HEIGHT_FIELDS = {"box": "height", "cylinders": "height", "pile": "max_height"}
@@ -551,7 +552,7 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
                    help="design file (TOML) or preset name (default: paper)")
     p.add_argument("--feedback", metavar="NAME", default="feedback",
                    help="controller of the feedback scenarios: feedback (the paper's, default) or "
-                        "feedback-sim (K_p1 = 4 and the simulator's pitch-down selection; "
+                        "feedback-sim (the simulator's K_p1, pitch-down selection and raise priority; "
                         "docs/sim_model.md)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print the table as JSON")

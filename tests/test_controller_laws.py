@@ -129,11 +129,12 @@ def test_pitch_down_picks_smallest_floating_index_at_least_2(floating, phase):
 def test_rearmost_supported_serves_the_rearmost_segment_hanging_from_a_standing_one(floating, phase):
     pd = PitchDownController(selection="rearmost-supported")
     segment, joint = pd.select(np.array(floating, dtype=int))
-    hanging = [i for i in floating if i >= 2 and i - 1 not in floating]
+    hanging = [i for i in floating if i == 2 or (i > 2 and i - 1 not in floating)]
     if not hanging:
         assert segment is None and joint is None
     else:
-        assert segment in floating and segment - 1 not in floating and joint == segment - 1
+        assert segment in floating and segment >= 2 and joint == segment - 1
+        assert segment == 2 or segment - 1 not in floating        # the head counts as standing
         assert all(i <= segment for i in hanging)
     cmd = pd.command(floating, phase)
     assert (cmd.segment, cmd.joint) == (segment, joint)
@@ -151,7 +152,9 @@ def test_the_two_selections_agree_on_one_run_behind_a_standing_segment(front, le
 def test_the_selections_differ_where_a_segment_on_top_floats_too():
     paper, sim = PitchDownController(), PitchDownController(selection="rearmost-supported")
     assert paper.select([2, 4]) == (2, 1) and sim.select([2, 4]) == (4, 3)
-    assert paper.select([1, 2]) == (2, 1) and sim.select([1, 2]) == (None, None)
+    assert paper.select([2, 3, 5]) == (2, 1) and sim.select([2, 3, 5]) == (5, 4)
+    assert paper.select([1, 2]) == sim.select([1, 2]) == (2, 1)      # D_1 is not read
+    assert paper.select([1]) == sim.select([1]) == (None, None)
 
 
 def test_an_unknown_selection_is_rejected():
@@ -186,11 +189,12 @@ def test_pitch_down_bias_is_downward():
 # Priority: the pitch-down law wins on the head joint.
 # ---------------------------------------------------------------------------------------
 
-def _drive(design, segment_off, n_frames=120, dphase=2 * math.pi / 40, head_measured=0.3):
+def _drive(design, segment_off, n_frames=120, dphase=2 * math.pi / 40, head_measured=0.3,
+           config=FeedbackConfig()):
     """Frames where the feet of ``segment_off`` never touch (capacitance 200), every other
     foot always (0), and the antenna always hits (FSR 1000) above the head joint."""
     layout = JointLayout.from_design(design)
-    ctrl = FeedbackController(design)
+    ctrl = FeedbackController(design, config=config)
     out = []
     for k in range(n_frames):
         q = np.zeros(len(layout))
@@ -217,6 +221,23 @@ def test_pitch_down_has_priority_on_head_joint(paper):
         assert t.positions[head] == ctrl.pitch_down.angle(f.phase)
         assert r["pitch_angle"] == t.positions[head] == r["head_angle"]
         assert t.positions[head] < 0 < ctrl.head.command(*_est(ctrl)).angle
+
+
+def test_with_raise_priority_the_raise_keeps_the_head_joint(paper):
+    """feedback-sim's exception: while the head law raises the head, a floating segment 2
+    does not take the head joint; the head follows the raise law."""
+    ctrl, layout, out = _drive(paper, segment_off=2, config=FeedbackConfig(raise_priority=True))
+    rows = ctrl.log.records()
+    head = layout.pitch_index(1)
+    decided = [r for r in rows if r["branch"] == "raise"]
+    assert decided, "the head law never raised"
+    assert all(r["pitch_joint"] == 0 and math.isnan(r["pitch_angle"]) for r in decided)
+    for (f, t), r in zip(out, rows):
+        if r["branch"] == "raise":
+            assert t.positions[head] == r["head_angle"] > 0
+    # on another joint the pitch-down still acts during the raise
+    ctrl3, layout3, _ = _drive(paper, segment_off=3, config=FeedbackConfig(raise_priority=True))
+    assert any(r["pitch_joint"] == 2 and r["branch"] == "raise" for r in ctrl3.log.records())
 
 
 def _est(ctrl):
@@ -371,11 +392,12 @@ def test_template_targets_are_the_template_then_the_overrides_then_the_limits(pa
 # The controllers by name.
 # ---------------------------------------------------------------------------------------
 
-def test_feedback_sim_is_the_papers_controller_with_two_values_changed(paper):
+def test_feedback_sim_is_the_papers_controller_with_three_choices_changed(paper):
     from controller import SIM_RAISE_GAIN, make_controller
     ours, theirs = make_controller("feedback-sim", paper), make_controller("feedback", paper)
     assert ours.head.k_raise == SIM_RAISE_GAIN == 4.0 and theirs.head.k_raise == 2.0
     assert ours.pitch_down.selection == "rearmost-supported" and theirs.pitch_down.selection == "smallest"
+    assert ours.config.raise_priority and not theirs.config.raise_priority
     assert ours.head.a == theirs.head.a == paper.head_joint_height
     assert dataclasses.replace(ours.head, k_raise=2.0) == theirs.head
     assert dataclasses.replace(ours.pitch_down, selection="smallest") == theirs.pitch_down
