@@ -13,10 +13,12 @@ The gait phase ``tau_b`` (rad, ``2 pi`` per gait cycle) drives everything:
 * lift (our choice; the paper gives only the shoulder angle): 0 in stance, and
   ``lift_amplitude sin(pi (phi - 2 pi D) / (2 pi (1 - D)))`` in swing, so a foot is on
   the ground exactly in stance and leaves it smoothly in swing. The default peak,
-  pi/4, raises the paper preset's foot about 6 cm at mid-swing: a step as high as the
-  robot (5 cm body, 6 cm head joint), which the paper's open-loop robot climbs without
-  the vertical wave. At pi/6 the foot rises 3.7 cm and stubs on a 5 cm box in the
-  simulator. No bound depends on it (h0, L_c, L_h use stance feet only).
+  pi/3, raises the paper preset's foot 7.7 cm at mid-swing. It was pi/4 (5.6 cm, a step
+  as high as the robot) until 2026-12-18: in the simulator the head's feet then land
+  on the face of a 20 cm box or of the bundled cylinders' top tube, below its edge or
+  bulge, instead of on the top, and push the robot back (docs/sim_model.md, "The swing
+  lift"). At pi/6 the foot rises 3.7 cm and stubs on a 5 cm box. No bound depends on it
+  (h0, L_c, L_h use stance feet only).
 
 Sign conventions (tested against the Pinocchio model): a positive body pitch raises
 the part ahead of the joint; a positive body yaw turns the part ahead to the left; a
@@ -52,7 +54,7 @@ class GaitParameters:
     """xi: spatial waves along the body (same for legs and body, xi^b = xi)."""
     duty_factor: float = 0.5
     """D: fraction of the cycle each leg is in stance."""
-    lift_amplitude: float = math.pi / 4
+    lift_amplitude: float = math.pi / 3
     """Peak lift-joint angle in swing (not in the paper; see module docs)."""
     period: float = 3.0
     """Gait cycle duration, s (the paper: 3 s)."""
