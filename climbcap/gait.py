@@ -17,8 +17,10 @@ The gait phase ``tau_b`` (rad, ``2 pi`` per gait cycle) drives everything:
   as high as the robot) until 2026-12-18: in the simulator the head's feet then land
   on the face of a 20 cm box or of the bundled cylinders' top tube, below its edge or
   bulge, instead of on the top, and push the robot back (docs/sim_model.md, "The swing
-  lift"). At pi/6 the foot rises 3.7 cm and stubs on a 5 cm box. No bound depends on it
-  (h0, L_c, L_h use stance feet only).
+  lift"). At pi/6 the foot rises 3.7 cm and stubs on a 5 cm box. h0 and L_c do not
+  depend on it; L_h (the front foot's largest reach over the cycle) does only when a
+  lifted foot reaches farther than a stance one: not for the paper's gait, by 0.2 cm
+  with Theta_leg = pi/3.
 
 Sign conventions (tested against the Pinocchio model): a positive body pitch raises
 the part ahead of the joint; a positive body yaw turns the part ahead to the left; a

@@ -81,3 +81,18 @@ def test_feedback_sim_climbs_the_20_cm_box_where_the_papers_values_do_not(capsys
     assert set(runs) == {"feedback", "feedback-sim"}
     assert runs["feedback"]["outcome"] == "timeout" and runs["feedback"]["final_head_m"][0] < 0.0
     assert runs["feedback-sim"]["outcome"] == "success" and runs["feedback-sim"]["scenario"] == "box-20"
+
+
+def test_the_default_swing_lift_puts_the_heads_feet_on_the_bundle(paper):
+    """Seed 1 of the 16.8 cm cylinders with feedback-sim: with the old swing lift of pi/4
+    the head's feet hang on the upper tube's front and the robot stalls before the
+    bundle; with the default pi/3 they step onto it and the robot climbs it
+    (docs/sim_model.md, "The swing lift"). Two real 10-cycle trials (about 2 s)."""
+    assert PAPER_GAIT.lift_amplitude == pytest.approx(math.pi / 3)
+    outcomes = {}
+    for lift in (math.pi / 4, PAPER_GAIT.lift_amplitude):
+        config = scenario("cylinders-15").trial(paper, PAPER_GAIT.replace(lift_amplitude=lift), seed=1, randomize=True)
+        result = run_trial(dataclasses.replace(config, controller="feedback-sim"))
+        outcomes[lift] = (result.outcome, float(result.series.head[-1, 0]))
+    assert outcomes[math.pi / 4][0] == "timeout" and outcomes[math.pi / 4][1] < 0.0
+    assert outcomes[PAPER_GAIT.lift_amplitude][0] == "success"
