@@ -22,6 +22,7 @@ time, with the controller's decisions shaded.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,10 @@ from head_ceiling import CornerRecorder
 from sim.mjcf import ROBOT_ROOT
 from sim.scenarios import scenario
 from sim.trial import run_trial
+
+# The figure in docs/ was traced with the swing lift of pi/4, the default gait's until
+# 2026-12-18 (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws it.
+FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
 
 SCENARIO = "box-20"
 FRAME_SIZE = (640, 400)
@@ -100,7 +105,7 @@ def main() -> None:
     import matplotlib.pyplot as plt
     from sim.plots import save
 
-    config = scenario(SCENARIO).trial(preset("paper"), PAPER_GAIT, args.seed, randomize=True)
+    config = scenario(SCENARIO).trial(preset("paper"), FIGURE_GAIT, args.seed, randomize=True)
     recorder = CornerRecorder()
     first = run_trial(config, observer=recorder)             # finds the moments to show
     rows = recorder.arrays()

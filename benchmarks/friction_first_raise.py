@@ -26,6 +26,10 @@ from sim.mjcf import ANTENNA_TIP_GEOM
 from sim.obstacles import Box
 from sim.trial import TrialConfig, run_trial
 
+# The figure in docs/ was traced with the swing lift of pi/4, the default gait's until
+# 2026-12-18 (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws it.
+FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
+
 FRICTIONS = (0.5, 0.7)
 
 
@@ -49,7 +53,7 @@ class _TipRecorder(CornerRecorder):
 def run(mu: float, height: float, seed: int):
     design = dataclasses.replace(preset("paper"), mu=mu)
     config = TrialConfig(design=design, obstacle=Box(height=height), controller="feedback",
-                         gait=PAPER_GAIT, cycles=14, seed=seed)
+                         gait=FIGURE_GAIT, cycles=14, seed=seed)
     recorder = _TipRecorder()
     result = run_trial(config, observer=recorder)
     rows = recorder.arrays()

@@ -29,6 +29,10 @@ from sim.plots import save
 from sim.scenarios import scenario
 from sim.trial import run_trial
 
+# The figure in docs/ was traced with the swing lift of pi/4, the default gait's until
+# 2026-12-18 (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws it.
+FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
+
 HEAD_GEOM = "segment_1_box"
 HEAD_JOINT = "body_pitch_1"
 
@@ -85,7 +89,7 @@ class CornerRecorder:
 def trace(name: str, seed: int = 0):
     """(times s, leading-corner heights m, head angles deg, result) of one scenario trial."""
     recorder = CornerRecorder()
-    config = scenario(name).trial(preset("paper"), PAPER_GAIT, seed, randomize=True)
+    config = scenario(name).trial(preset("paper"), FIGURE_GAIT, seed, randomize=True)
     result = run_trial(config, observer=recorder)
     rows = recorder.arrays()
     return rows["time"], rows["lead_z"], rows["head_angle"], result
