@@ -22,21 +22,15 @@ time, with the controller's decisions shaded.
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np
 
-from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
-from head_ceiling import CornerRecorder
+from head_ceiling import FIGURE_GAIT, CornerRecorder
 from sim.mjcf import ROBOT_ROOT
 from sim.scenarios import scenario
 from sim.trial import run_trial
-
-# The figure in docs/ was traced with the swing lift of pi/4, the default gait's until
-# 2026-12-18 (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws it.
-FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
 
 SCENARIO = "box-20"
 FRAME_SIZE = (640, 400)

@@ -19,16 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
-from head_ceiling import CornerRecorder
+from head_ceiling import FIGURE_GAIT, CornerRecorder
 from sim.mjcf import ANTENNA_TIP_GEOM
 from sim.obstacles import Box
 from sim.trial import TrialConfig, run_trial
-
-# The figure in docs/ was traced with the swing lift of pi/4, the default gait's until
-# 2026-12-18 (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws it.
-FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
 
 FRICTIONS = (0.5, 0.7)
 

@@ -29,8 +29,9 @@ from sim.plots import save
 from sim.scenarios import scenario
 from sim.trial import run_trial
 
-# The figure in docs/ was traced with the swing lift of pi/4, the default gait's until
-# 2026-12-18 (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws it.
+# The figures in docs/ of this script, box20_first_raise.py and friction_first_raise.py
+# were traced with the swing lift of pi/4, the default gait's until 2026-12-18
+# (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws them.
 FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
 
 HEAD_GEOM = "segment_1_box"
