@@ -206,8 +206,10 @@ class FeedbackController(_TemplateController):
             pitch_angle, flag)
 
 
-SIM_RAISE_GAIN = 4.0
-"""K_p1 of ``feedback-sim``, deg per cm (the paper's is 2)."""
+SIM_RAISE_GAIN = 3.0
+"""K_p1 of ``feedback-sim``, deg per cm (the paper's is 2): the smallest of the simulator's
+checked gains whose head-law ceiling (docs/figures/head_ceiling.png) clears the preset's
+H_max. It was 4 until the gait's swing lift became pi/3 (docs/sim_model.md)."""
 
 
 def sim_feedback_config(design: RobotDesign) -> FeedbackConfig:
