@@ -133,12 +133,14 @@ class SimSettings:
     toe_travel: float = 0.015
     """Half-range of each foot's sprung toe slide, m (the paper's toe "has a slight range
     of linear motion"); it lets all stance feet of the rigid body share the load."""
-    toe_stiffness: float = 2000.0
-    """Toe spring stiffness, N/m. Softer toes keep more stance feet down on flat ground
-    (400 N/m: every segment's duty factor about 0.55) but let a segment sag and tilt
-    under the head-raise torque, which biases the antenna estimate (it assumes segment 2
-    level); 2000 N/m keeps every duty factor above 0.3 and climbs the 15 cm box with the
-    feedback controller in 4 of 6 seeds (0 of 6 at 400 and 1000 N/m)."""
+    toe_stiffness: float = 1000.0
+    """Toe spring stiffness, N/m. On flat ground, under the feedback controller with the
+    default gait, 1000 N/m keeps every segment's duty factor at 0.30 or more (10 seeds,
+    20 cycles); at 2000 N/m a segment dips below the 0.2 floating threshold, the
+    pitch-down bends the joint ahead of it, which lifts that segment further, and the
+    head joint stays pitched down 54 to 64 % of the time (docs/sim_model.md, "The toe
+    stiffness"). Much softer toes (400 N/m) let a segment sag and tilt under the
+    head-raise torque, which biases the antenna estimate (it assumes segment 2 level)."""
     toe_damping: float = 10.0
     """Toe damping, N s/m."""
     toe_mass_fraction: float = 0.1
