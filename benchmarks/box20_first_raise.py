@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from climbcap.presets import preset
-from head_ceiling import FIGURE_GAIT, CornerRecorder
+from head_ceiling import FIGURE_GAIT, FIGURE_SETTINGS, CornerRecorder
 from sim.mjcf import ROBOT_ROOT
 from sim.scenarios import scenario
 from sim.trial import run_trial
@@ -99,7 +99,8 @@ def main() -> None:
     import matplotlib.pyplot as plt
     from sim.plots import save
 
-    config = scenario(SCENARIO).trial(preset("paper"), FIGURE_GAIT, args.seed, randomize=True)
+    config = scenario(SCENARIO).trial(preset("paper"), FIGURE_GAIT, args.seed, randomize=True,
+                                      settings=FIGURE_SETTINGS)
     recorder = CornerRecorder()
     first = run_trial(config, observer=recorder)             # finds the moments to show
     rows = recorder.arrays()

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from climbcap.presets import preset
-from head_ceiling import FIGURE_GAIT, CornerRecorder
+from head_ceiling import FIGURE_GAIT, FIGURE_SETTINGS, CornerRecorder
 from sim.mjcf import ANTENNA_TIP_GEOM
 from sim.obstacles import Box
 from sim.trial import TrialConfig, run_trial
@@ -48,7 +48,7 @@ class _TipRecorder(CornerRecorder):
 def run(mu: float, height: float, seed: int):
     design = dataclasses.replace(preset("paper"), mu=mu)
     config = TrialConfig(design=design, obstacle=Box(height=height), controller="feedback",
-                         gait=FIGURE_GAIT, cycles=14, seed=seed)
+                         gait=FIGURE_GAIT, cycles=14, seed=seed, settings=FIGURE_SETTINGS)
     recorder = _TipRecorder()
     result = run_trial(config, observer=recorder)
     rows = recorder.arrays()

@@ -24,15 +24,17 @@ import numpy as np
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
 from controller.laws import CM_PER_DEG, HeadController
-from sim.mjcf import ROBOT_ROOT
+from sim.mjcf import ROBOT_ROOT, SimSettings
 from sim.plots import save
 from sim.scenarios import scenario
 from sim.trial import run_trial
 
 # The figures in docs/ of this script, box20_first_raise.py and friction_first_raise.py
-# were traced with the swing lift of pi/4, the default gait's until 2026-12-18
-# (docs/sim_model.md, "The swing lift"); keep it so that a rerun redraws them.
+# were traced with the swing lift of pi/4 and toes of 2000 N/m, the defaults until
+# 2026-12-18 (docs/sim_model.md, "The swing lift" and "The toe stiffness"); keep them so
+# that a rerun redraws those figures.
 FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
+FIGURE_SETTINGS = SimSettings(toe_stiffness=2000.0)
 
 HEAD_GEOM = "segment_1_box"
 HEAD_JOINT = "body_pitch_1"
@@ -90,7 +92,7 @@ class CornerRecorder:
 def trace(name: str, seed: int = 0):
     """(times s, leading-corner heights m, head angles deg, result) of one scenario trial."""
     recorder = CornerRecorder()
-    config = scenario(name).trial(preset("paper"), FIGURE_GAIT, seed, randomize=True)
+    config = scenario(name).trial(preset("paper"), FIGURE_GAIT, seed, randomize=True, settings=FIGURE_SETTINGS)
     result = run_trial(config, observer=recorder)
     rows = recorder.arrays()
     return rows["time"], rows["lead_z"], rows["head_angle"], result
@@ -104,7 +106,7 @@ def main() -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from sim.mjcf import SimSettings, compile_model, scene_spec
+    from sim.mjcf import compile_model, scene_spec
 
     design = preset("paper")
     spec, _ = scene_spec(design, SimSettings())

@@ -133,14 +133,16 @@ class SimSettings:
     toe_travel: float = 0.015
     """Half-range of each foot's sprung toe slide, m (the paper's toe "has a slight range
     of linear motion"); it lets all stance feet of the rigid body share the load."""
-    toe_stiffness: float = 1000.0
-    """Toe spring stiffness, N/m. On flat ground, under the feedback controller with the
-    default gait, 1000 N/m keeps every segment's duty factor at 0.30 or more (10 seeds,
-    20 cycles); at 2000 N/m a segment dips below the 0.2 floating threshold, the
-    pitch-down bends the joint ahead of it, which lifts that segment further, and the
-    head joint stays pitched down 54 to 64 % of the time (docs/sim_model.md, "The toe
-    stiffness"). Much softer toes (400 N/m) let a segment sag and tilt under the
-    head-raise torque, which biases the antenna estimate (it assumes segment 2 level)."""
+    toe_stiffness: float = 1500.0
+    """Toe spring stiffness, N/m. With the default gait, under the feedback controller on
+    flat ground, toes of 2000 N/m (the value until 2026-12-18) let a segment's duty factor
+    dip below the 0.2 floating threshold; the pitch-down then bends the joint ahead of it,
+    which lifts it further, and the head joint stays pitched down 49 to 65 % of the time.
+    1500 N/m is the stiffest value that ends that (20 seeds, 20 cycles: every duty factor
+    of segments 2 to 5 at 0.20 or more). Softer toes keep more feet down but cost the open
+    loop its 10 cm climb with the 2 pi/9 wave (0 / 8 at 1250 and 1000 N/m), and much softer
+    ones (400 N/m) let a segment sag and tilt under the head-raise torque, which biases the
+    antenna estimate (it assumes segment 2 level). docs/sim_model.md, "The toe stiffness"."""
     toe_damping: float = 10.0
     """Toe damping, N s/m."""
     toe_mass_fraction: float = 0.1
