@@ -92,7 +92,8 @@ class CornerRecorder:
 def trace(name: str, seed: int = 0):
     """(times s, leading-corner heights m, head angles deg, result) of one scenario trial."""
     recorder = CornerRecorder()
-    config = scenario(name).trial(preset("paper"), FIGURE_GAIT, seed, randomize=True, settings=FIGURE_SETTINGS)
+    config = scenario(name).trial(preset("paper"), FIGURE_GAIT, seed, randomize=True,
+                                  settings=FIGURE_SETTINGS)
     result = run_trial(config, observer=recorder)
     rows = recorder.arrays()
     return rows["time"], rows["lead_z"], rows["head_angle"], result
