@@ -10,8 +10,8 @@ import pytest
 
 from climbcap.gait import PAPER_GAIT
 from cli_run import run
-from sim.scenarios import SCENARIOS, ScenarioError, scenario
 from sim.mjcf import SimSettings
+from sim.scenarios import SCENARIOS, ScenarioError, scenario
 from sim.trial import run_trial
 
 
@@ -105,16 +105,17 @@ def test_the_default_toes_keep_every_segment_standing_on_flat_ground(paper):
     below 0.2; with the old 2000 N/m a segment dips under it, the pitch-down bends
     the joint ahead of it, which lifts it further, and the head joint stays pitched down
     (docs/sim_model.md, "The toe stiffness"). Two real 8-cycle trials (about 1 s)."""
-    assert SimSettings().toe_stiffness == 1500.0
+    default = SimSettings().toe_stiffness
+    assert default == 1500.0
     locked = {}
-    for stiffness in (2000.0, SimSettings().toe_stiffness):
-        config = dataclasses.replace(scenario("box-15").trial(paper, PAPER_GAIT, seed=0, randomize=True),
-                                     obstacle=None, controller="feedback-sim", cycles=8,
-                                     settings=SimSettings(toe_stiffness=stiffness))
+    for stiffness in (2000.0, default):
+        config = scenario("box-15").trial(paper, PAPER_GAIT, seed=0, randomize=True,
+                                          settings=SimSettings(toe_stiffness=stiffness))
+        config = dataclasses.replace(config, obstacle=None, controller="feedback-sim", cycles=8)
         log = run_trial(config).log.arrays()
         walking = log["time"] > 2 * PAPER_GAIT.period          # the duty window is full
         locked[stiffness] = float((log["pitch_joint"][walking] == 1).mean())
-        if stiffness == SimSettings().toe_stiffness:
+        if stiffness == default:
             assert (log["floating"][walking] == 0).all()
             assert log["duty"][walking][:, 1:].min() >= 0.2      # the head's own is not read
-    assert locked[2000.0] > 0.3 and locked[SimSettings().toe_stiffness] == 0.0
+    assert locked[2000.0] > 0.3 and locked[default] == 0.0
