@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["DEFAULT_SCENARIOS", "FEEDBACK_CONTROLLERS", "ScenarioResult", "ReproductionResult", "reproduce",
-           "scenario_spec"]
+           "reproduction_specs", "scenario_spec"]
 
 DEFAULT_SCENARIOS = ("box-15", "box-20", "cylinders-15", "cylinders-25", "two-obstacles", "pile", "pipe",
                      "open-loop-box-15-14", "open-loop-box-20-14")
@@ -58,6 +58,17 @@ def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float =
         axes["vertical_amplitude"] = float(scenario.vertical_amplitude)
     return {"name": f"reproduce {scenario.name}", "design": design, "scenario": scenario.obstacle,
             "rng": 2025, "axes": axes}
+
+
+def reproduction_specs(scenarios, design: str = "paper", trials: int = 10, feedback: str = "feedback") -> list:
+    """The checked sweep specs (:class:`sim.sweep.SweepSpec`) of a reproduction: one per
+    scenario (:class:`sim.scenarios.Scenario`), with the friction drawn within +-10 % of
+    ``design``'s own mu (a preset name or a design file)."""
+    from sim.sweep import spec_from_dict
+    if not scenarios:
+        return []
+    mu = spec_from_dict(scenario_spec(scenarios[0], design, trials, feedback=feedback)).design.mu
+    return [spec_from_dict(scenario_spec(s, design, trials, mu=mu, feedback=feedback)) for s in scenarios]
 
 
 @dataclass
@@ -114,7 +125,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
               plots: bool = True, progress: bool | None = None, feedback: str = "feedback") -> ReproductionResult:
     """Run (or resume) the reproduction into folder ``out``; see the module docs. ``feedback``
     is the controller of the feedback scenarios (:data:`FEEDBACK_CONTROLLERS`)."""
-    from sim.sweep import make_engine, run_sweeps, spec_from_dict, wilson_interval
+    from sim.sweep import make_engine, run_sweeps, wilson_interval
     from sim.sweep.store import ResultStore
 
     from .scenarios import scenario
@@ -122,7 +133,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     db = out / "reproduce.db"
-    specs = [spec_from_dict(scenario_spec(s, design, trials, feedback=feedback)) for s in chosen]  # all checked first
+    specs = reproduction_specs(chosen, design, trials, feedback)      # all checked first
     plans = [spec.plan() for spec in specs]
     start = time.perf_counter()
     ran = skipped = 0

@@ -81,6 +81,22 @@ def test_the_fig8_trial_is_of_the_reproduced_design(tmp_path, monkeypatch):
     assert result.files["fig8"].exists() and seen[-1] == 4
 
 
+def test_the_friction_is_drawn_around_the_designs_own_mu(tmp_path):
+    import dataclasses
+
+    from climbcap.design_io import save_design
+    from climbcap.presets import preset
+    from sim.reproduce import reproduction_specs
+    from sim.scenarios import scenario
+    grippy = save_design(dataclasses.replace(preset("paper"), mu=0.8), tmp_path / "grippy.toml")
+    for design, mu in [("paper", 0.5), (str(grippy), 0.8)]:
+        specs = reproduction_specs([scenario("box-15"), scenario("cylinders-25")], design, trials=20)
+        for spec in specs:
+            drawn = [trial.draws["mu"] for trial in spec.plan()]
+            assert len(drawn) == 20 and 0.9 * mu <= min(drawn) < max(drawn) <= 1.1 * mu
+            assert max(drawn) - min(drawn) > 0.1 * mu          # spread over the +-10 % band
+
+
 def test_feedback_sim_replaces_the_controller_of_the_feedback_scenarios_only():
     from sim.reproduce import scenario_spec
     from sim.scenarios import scenario
