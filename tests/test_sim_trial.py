@@ -280,3 +280,24 @@ def test_a_trial_run_through_keeps_its_first_end(paper):
     assert len(through.series.time) == 3000 > len(stopped.series.time)      # 10 cycles at 100 Hz
     n = len(stopped.series.time)
     assert np.array_equal(through.series.head[:n], stopped.series.head)
+
+
+def _incline_speed():
+    """``benchmarks/incline_stall.py``'s measurement (shared, as ``story.py`` is the other way)."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "incline_stall.py"
+    spec = importlib.util.spec_from_file_location("incline_stall", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.incline_speed
+
+
+def test_the_open_loop_stalls_on_an_incline_near_b2s_four_fifths_of_the_friction_angle():
+    """b2 pictures the robot on an incline that stops it above 0.8 atan mu (21.3 deg at
+    mu = 0.5): the open loop walks up 4 deg below that and slides back 4 deg above it."""
+    import math
+    incline_speed = _incline_speed()
+    stall = math.degrees(0.8 * math.atan(0.5))
+    assert incline_speed("open-loop", 0.5, stall - 4.0, cycles=3.0) > 0.01
+    assert incline_speed("open-loop", 0.5, stall + 4.0, cycles=3.0) < 0.0
