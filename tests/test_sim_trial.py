@@ -282,22 +282,39 @@ def test_a_trial_run_through_keeps_its_first_end(paper):
     assert np.array_equal(through.series.head[:n], stopped.series.head)
 
 
-def _incline_speed():
-    """``benchmarks/incline_stall.py``'s measurement (shared, as ``story.py`` is the other way)."""
+def _benchmark(name: str):
+    """The module ``benchmarks/<name>.py``, whose measurement a test shares (as
+    ``story.py`` is shared the other way)."""
     import importlib.util
+    import sys
     from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "incline_stall.py"
-    spec = importlib.util.spec_from_file_location("incline_stall", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.incline_speed
+    if name not in sys.modules:         # registered first: its dataclasses look themselves up there
+        path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        sys.modules[name] = module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    return sys.modules[name]
 
 
 def test_the_open_loop_stalls_on_an_incline_near_b2s_four_fifths_of_the_friction_angle():
     """b2 pictures the robot on an incline that stops it above 0.8 atan mu (21.3 deg at
     mu = 0.5): the open loop walks up 4 deg below that and slides back 4 deg above it."""
     import math
-    incline_speed = _incline_speed()
+    incline_speed = _benchmark("incline_stall").incline_speed
     stall = math.degrees(0.8 * math.atan(0.5))
     assert incline_speed("open-loop", 0.5, stall - 4.0, cycles=3.0) > 0.01
     assert incline_speed("open-loop", 0.5, stall + 4.0, cycles=3.0) < 0.0
+
+
+def test_the_contact_force_balance_of_a_steady_walk_closes(paper):
+    """``benchmarks/stall_forces.py`` averages the contact forces at every physics step:
+    over a cycle of a steady walk on flat ground they carry the robot's weight and net no
+    force along x (sampled at the control ticks instead, every fourth step, it reads
+    -0.64 N)."""
+    balance = _benchmark("stall_forces").force_balance(
+        TrialConfig(paper, None, controller="feedback", cycles=3.0), (3.0, 6.0))
+    fx, fz = balance.net
+    assert abs(fx) < 0.05
+    assert fz == pytest.approx(balance.weight, rel=0.01)
+    feet = [p for p in balance.parts if p.part.startswith("foot_") and p.surface == "ground"]
+    assert len(feet) == 5 and all(p.fz > 0.5 and 0.0 < p.friction_use <= 1.0 + 1e-6 for p in feet)
