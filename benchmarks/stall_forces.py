@@ -15,7 +15,11 @@ flat ground, cycles 3 to 5 of `feedback-sim`, the net x-force then reads -0.66 N
 instead of 0, for a 14.8 N robot).
 
     python benchmarks/stall_forces.py [--scenario cylinders-25] [--controller feedback-sim]
-        [--seed 0] [--window 12,28] [--mu MU] [--out docs/figures/stall_forces_cylinders25.png]
+        [--seed 0] [--window 12,28] [--mu MU] [--servo-no-load-speed RAD_S]
+        [--out docs/figures/stall_forces_cylinders25.png]
+
+The figure in docs/sim_model.md was drawn with ``--servo-no-load-speed inf``: the servos
+without their back-EMF, the model the stall it shows was found in.
 
 It prints the table for the window and, as a reference, for the same controller on flat
 ground (cycles 3 to 5), and draws both as bars.
@@ -36,6 +40,7 @@ import numpy as np
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
 from sim.plots import save
+from sim.mjcf import SimSettings
 from sim.scenarios import scenario
 from sim.trial import TrialConfig, TrialWorld, make_controller
 
@@ -176,13 +181,17 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0, help="the scenario's randomized draw")
     parser.add_argument("--window", default="12,28", help="start,end in s (default 12,28)")
     parser.add_argument("--mu", type=float, default=None, help="the preset's friction (default 0.5)")
+    parser.add_argument("--servo-no-load-speed", type=float, default=SimSettings().servo_no_load_speed,
+                        help="the servos' no-load speed, rad/s (inf: no back-EMF; default %(default)s)")
     parser.add_argument("--out", type=Path, default=Path("docs/figures/stall_forces_cylinders25.png"))
     args = parser.parse_args(argv)
     window = tuple(float(t) for t in args.window.split(","))
     design = preset("paper") if args.mu is None else dataclasses.replace(preset("paper"), mu=args.mu)
-    trial = dataclasses.replace(scenario(args.scenario).trial(design, PAPER_GAIT, seed=args.seed, randomize=True),
-                                controller=args.controller)
-    flat = TrialConfig(design, None, controller=args.controller, gait=PAPER_GAIT, cycles=6.0, seed=args.seed)
+    settings = SimSettings(servo_no_load_speed=args.servo_no_load_speed)
+    trial = dataclasses.replace(scenario(args.scenario).trial(design, PAPER_GAIT, seed=args.seed, randomize=True,
+                                                              settings=settings), controller=args.controller)
+    flat = TrialConfig(design, None, controller=args.controller, gait=PAPER_GAIT, cycles=6.0, seed=args.seed,
+                       settings=settings)
     balances = {f"{args.scenario}, {args.controller}, seed {args.seed}, mu {trial.design.mu:.3f}":
                 force_balance(trial, window),
                 f"flat ground, {args.controller}, mu {design.mu:.3f}":

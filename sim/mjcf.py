@@ -26,8 +26,9 @@ Contact settings, for a robot that pushes its feet and belly on edges:
   ground; a surface that should override the robot's mu (the metal beams of
   :class:`sim.obstacles.TwoBoxes`) has priority 2.
 
-Every hinge has a position servo with the design's stall torque as its force limit, except
-the antenna: the real antenna's tip rides on springs so that it deforms instead of
+Every hinge has a position servo with the design's stall torque as its force limit and
+its motor's back-EMF as joint damping (stall torque / ``servo_no_load_speed``: the torque
+falls linearly with speed, as a DC motor's does), except the antenna: the real antenna's tip rides on springs so that it deforms instead of
 jamming (paper, Fig. 3). The sim models that with a soft, weak antenna servo
 (``antenna_kp``, ``antenna_torque``) and a passive sprung slide joint along the antenna
 (:data:`ANTENNA_SPRING`, ``antenna_travel``, ``antenna_spring``) that lets a probe wedged
@@ -124,6 +125,15 @@ class SimSettings:
     """Reflected rotor inertia per joint, kg m^2."""
     damping: float = 0.02
     """Passive joint damping, N m s / rad."""
+    servo_no_load_speed: float = 5.97
+    """No-load speed of the body and leg servos, rad/s (the 2XL430-W250's 57 rpm at the
+    11.1 V of the design's 1.4 N m stall torque). Each of those joints gets the motor's
+    back-EMF as a passive damping of stall torque / no-load speed (0.23 N m s/rad), so a
+    servo driving at its force limit loses torque linearly with speed, to none at this
+    speed: the DC motor's torque-speed line. ``inf``: servos without a speed limit (the
+    model until 2026-12-19, which climbed the 24.6 cm bundled cylinders in 3 of 40 draws
+    instead of 20; docs/sim_model.md, "The servos' speed"). The antenna's servo is not
+    one of them: its probe swings at up to 7 rad/s."""
     antenna_radius: float = ANTENNA_RADIUS
     antenna_kp: float = 20.0
     """Antenna servo stiffness, N m / rad: the antenna is compliant (the paper's springs)."""
@@ -199,6 +209,9 @@ class SimSettings:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise SimModelError(f"settings.{name} must be >= 0, got {value}")
+        if not (self.servo_no_load_speed > 0):          # NaN fails too; inf is allowed
+            raise SimModelError(f"settings.servo_no_load_speed must be > 0 rad/s (inf: no speed limit), "
+                                f"got {self.servo_no_load_speed}")
         if not self.antenna_travel < 1.0:
             raise SimModelError(f"settings.antenna_travel must be < 1 (a fraction of the antenna "
                                 f"length), got {self.antenna_travel}")
@@ -210,6 +223,12 @@ class SimSettings:
         if self.solref_timeconst < 2 * self.timestep:
             raise SimModelError(f"settings.solref_timeconst must be >= 2 x timestep "
                                 f"({2 * self.timestep:g} s), got {self.solref_timeconst:g}")
+
+
+def _servo_back_emf(stall_torque: float, settings: SimSettings) -> float:
+    """The back-EMF damping of a servo of ``stall_torque`` (N m), N m s/rad: the slope of
+    its torque-speed line, stall torque / :attr:`SimSettings.servo_no_load_speed`."""
+    return stall_torque / settings.servo_no_load_speed
 
 
 def _defaults(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings) -> dict:
@@ -243,14 +262,18 @@ def _axis(model, joint_id: int) -> np.ndarray:
 
 def _add_hinge(body, spec, robot: RobotModel, joint_id: int, settings: SimSettings, classes,
                kp: float | None = None, torque: float | None = None, upper: float | None = None) -> None:
-    """A hinge with its position servo; ``upper`` widens the joint's range (not the servo's)."""
+    """A hinge with its position servo; ``upper`` widens the joint's range (not the servo's).
+    A servo of the design's stall torque (``torque`` None) also gets its motor's back-EMF
+    damping (:attr:`SimSettings.servo_no_load_speed`)."""
     model = robot.model
     name = model.names[joint_id]
     q = model.joints[joint_id].idx_q
     lo, hi = float(model.lowerPositionLimit[q]), float(model.upperPositionLimit[q])
-    body.add_joint(default=classes["robot"], name=name, type=mujoco.mjtJoint.mjJNT_HINGE,
-                   axis=_axis(model, joint_id), range=[lo, max(hi, upper or hi)],
-                   limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    joint = body.add_joint(default=classes["robot"], name=name, type=mujoco.mjtJoint.mjJNT_HINGE,
+                           axis=_axis(model, joint_id), range=[lo, max(hi, upper or hi)],
+                           limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    if torque is None:
+        joint.damping = [settings.damping + _servo_back_emf(robot.design.stall_torque, settings), 0.0, 0.0]
     act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
     act.set_to_position(kp=settings.kp if kp is None else kp, kv=settings.kv)
     act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE

@@ -113,6 +113,33 @@ def test_legs_fold_back_and_are_rigid_forward(paper):
     assert not any(rigid.joint(j).name.startswith(LEG_YIELD_PREFIX) for j in range(rigid.njnt))
 
 
+def _peak_servo_speed(design, settings, joint="body_pitch_1") -> float:
+    """Peak speed, rad/s, of ``joint`` in the floating robot (no gravity, no ground) over
+    0.5 s of a command across its whole range."""
+    model = robot_spec(design, settings).compile()
+    model.opt.gravity[:] = 0.0
+    data = mujoco.MjData(model)
+    actuator, dof = model.actuator(joint).id, model.jnt_dofadr[model.joint(joint).id]
+    data.ctrl[actuator] = model.actuator_ctrlrange[actuator, 1]
+    peak = 0.0
+    for _ in range(int(0.5 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+        peak = max(peak, abs(float(data.qvel[dof])))
+    return peak
+
+
+@pytest.mark.parametrize("joint", ["body_pitch_1", "lift_3_left"])
+def test_a_servo_at_its_force_limit_runs_no_faster_than_its_no_load_speed(paper, joint):
+    """The servos' back-EMF (stall torque / no-load speed as joint damping): driven across
+    its range, a servo's speed stays under its no-load speed (the 2XL430's 57 rpm) and
+    moves with it; without it the same servo runs more than twice as fast."""
+    limited = _peak_servo_speed(paper, SimSettings(), joint)
+    assert 0.5 * SimSettings().servo_no_load_speed < limited < SimSettings().servo_no_load_speed
+    slower = _peak_servo_speed(paper, SimSettings(servo_no_load_speed=3.0), joint)
+    assert slower < 3.0 and slower < limited
+    assert _peak_servo_speed(paper, SimSettings(servo_no_load_speed=float("inf")), joint) > 2.0 * limited
+
+
 def test_settings_are_validated():
     with pytest.raises(SimModelError, match="settings.leg_yield_stiffness must be >= 0"):
         SimSettings(leg_yield_stiffness=float("nan"))
@@ -126,6 +153,9 @@ def test_settings_are_validated():
         SimSettings(solver="pgs")
     with pytest.raises(SimModelError, match="settings.jacobian must be auto or one of dense, sparse"):
         SimSettings(jacobian="Dense")
+    for speed in (0.0, -1.0, float("nan")):
+        with pytest.raises(SimModelError, match="settings.servo_no_load_speed must be > 0 rad/s"):
+            SimSettings(servo_no_load_speed=speed)
 
 
 def test_a_model_mujoco_rejects_is_a_clear_error(paper):

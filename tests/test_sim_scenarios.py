@@ -69,18 +69,19 @@ def test_scenario_cli_runs_and_reports_the_paper(capsys):
 
 
 def test_feedback_sim_climbs_the_20_cm_box_where_the_papers_values_do_not(capsys):
-    """The reproduction's seed 0 of the 20 cm box: the paper's K_p1 and pitch-down
-    selection stall at the face; feedback-sim's (docs/sim_model.md) climb it. A real
-    14-cycle trial each (about 2 s)."""
+    """Seed 8 of the 20 cm box: with the paper's pitch-down selection the robot gets its
+    head onto the top and stalls there, segment 2 served while segment 4 hangs off the
+    near edge (docs/sim_model.md, "Why the other selection"); feedback-sim climbs it. A
+    real 14-cycle trial each (about 2 s)."""
     import json
     runs = {}
     for extra in ([], ["--controller", "feedback-sim"]):
-        code, out, err = run(capsys, "sim", "--scenario", "box-20", "--randomize", "--seed", "0", "--json", *extra)
+        code, out, err = run(capsys, "sim", "--scenario", "box-20", "--randomize", "--seed", "8", "--json", *extra)
         assert code == 0, err
         summary = json.loads(out)
         runs[summary["controller"]] = summary
     assert set(runs) == {"feedback", "feedback-sim"}
-    assert runs["feedback"]["outcome"] == "timeout" and runs["feedback"]["final_head_m"][0] < 0.0
+    assert runs["feedback"]["outcome"] == "timeout" and 0.0 < runs["feedback"]["final_head_m"][0] < 0.45
     assert runs["feedback-sim"]["outcome"] == "success" and runs["feedback-sim"]["scenario"] == "box-20"
 
 
@@ -119,3 +120,19 @@ def test_the_default_toes_keep_every_segment_standing_on_flat_ground(paper):
             assert (log["floating"][walking] == 0).all()
             assert log["duty"][walking][:, 1:].min() >= 0.2      # the head's own is not read
     assert locked[2000.0] > 0.3 and locked[default] == 0.0
+
+
+def test_the_servos_back_emf_climbs_the_tall_bundle(paper):
+    """Seed 2 of the 24.6 cm cylinders with feedback-sim: with the servos' back-EMF (the
+    default) the robot creeps onto the bundle after its no-hit descent and climbs it;
+    with servos that have no top speed it stays in front of the bundle, bridged from the
+    tubes to the ground (docs/sim_model.md, "The servos' speed"). Two real 10-cycle
+    trials (about 2 s)."""
+    outcomes = {}
+    for speed in (SimSettings().servo_no_load_speed, math.inf):
+        config = scenario("cylinders-25").trial(paper, PAPER_GAIT, seed=2, randomize=True,
+                                                settings=SimSettings(servo_no_load_speed=speed))
+        result = run_trial(dataclasses.replace(config, controller="feedback-sim"))
+        outcomes[speed] = (result.outcome, float(result.series.head[-1, 0]))
+    assert outcomes[SimSettings().servo_no_load_speed][0] == "success"
+    assert outcomes[math.inf][0] == "timeout" and outcomes[math.inf][1] < 0.1
