@@ -178,7 +178,7 @@ def frames(draw, layout, min_frames=2, max_frames=30):
     (head pitch, antenna and FSR drawn directly), to keep the input small."""
     n = draw(st.integers(min_frames, max_frames))
     t, p = draw(st.floats(-10, 10)), draw(st.floats(-10, 10))
-    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1), label="seed"))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     fsr_count = st.one_of(st.integers(0, 1023), st.integers(290, 310))
     out = []
     for _ in range(n):
@@ -204,7 +204,7 @@ def out_of_order(draw, layout, previous: SensorFrame):
         t, p = previous.time - draw(st.floats(1e-6, 5)), draw(st.floats(previous.phase - 5, previous.phase + 5))
     else:
         t, p = previous.time + draw(st.floats(1e-6, 5)), previous.phase - draw(st.floats(1e-6, 5))
-    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1), label="seed"))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     return SensorFrame.checked(layout, t, p, rng.uniform(-1.5, 1.5, len(layout)),
                                rng.integers(0, 1024, 2), rng.integers(0, 1024, 2 * layout.n_segments))
 

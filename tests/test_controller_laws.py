@@ -292,10 +292,10 @@ def frame_sequences(draw, layout, max_frames=50):
     """Valid frames, time and phase increasing. Hypothesis draws what the controllers read
     closely (head pitch, antenna angle, FSR, the steps); the other joints and the foot
     counts come from a drawn seed, to keep the input small."""
-    n = draw(st.integers(1, max_frames), label="frames")
-    t = draw(st.floats(-100, 100), label="t0")
-    p = draw(st.floats(-100, 100), label="phase0")
-    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1), label="seed"))
+    n = draw(st.integers(1, max_frames))
+    t = draw(st.floats(-100, 100))
+    p = draw(st.floats(-100, 100))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     head, antenna = layout.pitch_index(1), layout.antenna
     fsr_count = st.one_of(st.integers(0, 1023), st.integers(290, 310))
     frames = []
