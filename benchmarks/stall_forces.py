@@ -143,8 +143,6 @@ def force_balance(config: TrialConfig, window: tuple[float, float], *, min_share
                 slip = float(np.linalg.norm(relative - (relative @ n) * n))
                 key = (_part_name(names[part]), "ground" if names[other] == "ground" else "obstacle")
                 sums[key] += (world_force[0], world_force[2], 1.0, use, slip > SLIPPING)
-        if steps and data.time >= t1:
-            break
     if steps == 0:
         raise ValueError(f"the trial never reached the window {window}")
     parts = [PartForces(part, surface, s[0] / steps, s[1] / steps, s[2] / steps, s[3] / s[2], s[4] / s[2])

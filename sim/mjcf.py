@@ -28,11 +28,12 @@ Contact settings, for a robot that pushes its feet and belly on edges:
 
 Every hinge has a position servo with the design's stall torque as its force limit and
 its motor's back-EMF as joint damping (stall torque / ``servo_no_load_speed``: the torque
-falls linearly with speed, as a DC motor's does), except the antenna: the real antenna's tip rides on springs so that it deforms instead of
-jamming (paper, Fig. 3). The sim models that with a soft, weak antenna servo
-(``antenna_kp``, ``antenna_torque``) and a passive sprung slide joint along the antenna
-(:data:`ANTENNA_SPRING`, ``antenna_travel``, ``antenna_spring``) that lets a probe wedged
-between the ground and a wall be pushed back instead of stopping the robot.
+falls linearly with speed, as a DC motor's does), except the antenna: the real antenna's
+tip rides on springs so that it deforms instead of jamming (paper, Fig. 3). The sim
+models that with a soft, weak antenna servo (``antenna_kp``, ``antenna_torque``) and a
+passive sprung slide joint along the antenna (:data:`ANTENNA_SPRING`, ``antenna_travel``,
+``antenna_spring``) that lets a probe wedged between the ground and a wall be pushed back
+instead of stopping the robot.
 """
 
 from __future__ import annotations
