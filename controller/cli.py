@@ -16,7 +16,7 @@ CONTROLLERS = {
     "feedback": "the paper's tactile feedback controller (head and pitch-down laws)",
     "open-loop": "the wave templates with the vertical wave, antenna probing",
     "open-loop-flat": "the wave templates without the vertical wave (A_v = 0)",
-    "feedback-sim": "the feedback controller with the simulator's K_p1 = 3, pitch-down selection "
+    "feedback-sim": "the feedback controller with the simulator's K_p1 = 2.5, pitch-down selection "
                     "and raise priority (docs/sim_model.md)",
 }
 

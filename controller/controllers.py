@@ -206,10 +206,12 @@ class FeedbackController(_TemplateController):
             pitch_angle, flag)
 
 
-SIM_RAISE_GAIN = 3.0
-"""K_p1 of ``feedback-sim``, deg per cm (the paper's is 2): the smallest of the simulator's
-checked gains whose head-law ceiling (docs/figures/head_ceiling.png) clears the preset's
-H_max. It was 4 until the gait's swing lift became pi/3 (docs/sim_model.md)."""
+SIM_RAISE_GAIN = 2.5
+"""K_p1 of ``feedback-sim``, deg per cm (the paper's is 2). With the antenna's 1.5 cm tip,
+which reads an edge it rests on 1.5 cm high, its head-law ceiling (docs/figures/head_ceiling.png)
+is 24.6 cm, within 0.2 cm of the preset's H_max, and it climbs the 24.6 cm bundled cylinders
+in 100 of 160 draws where 3 climbs 63. It was 3 until the tip grew from 6 mm, and 4 until
+the gait's swing lift became pi/3 (docs/sim_model.md, "The antenna's tip")."""
 
 
 def sim_feedback_config(design: RobotDesign) -> FeedbackConfig:

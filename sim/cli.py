@@ -25,7 +25,7 @@ CONTROLLERS = {
     "open-loop": "the wave templates only: without --vertical-wave A_v = 0 (runs "
                  "open-loop-flat), with it the vertical wave (runs open-loop)",
     "feedback-sim": "the feedback controller with the three choices the simulated robot needs "
-                    "on the 20 cm box: K_p1 = 3 deg/cm (the paper: 2), the pitch-down serving the "
+                    "on the 20 cm box: K_p1 = 2.5 deg/cm (the paper: 2), the pitch-down serving the "
                     "rearmost floating segment that hangs from a standing one, and the head law "
                     "keeping the head joint while it raises the head (docs/sim_model.md); with "
                     "--scenario it replaces a feedback scenario's controller",

@@ -136,6 +136,9 @@ class SimSettings:
     instead of 20; docs/sim_model.md, "The servos' speed"). The antenna's servo is not
     one of them: its probe swings at up to 7 rad/s."""
     antenna_radius: float = ANTENNA_RADIUS
+    antenna_tip_radius: float = 0.015
+    """Radius of the antenna's tip sphere, m (with ``antenna_contact="tip"``, the part
+    that touches the world)."""
     antenna_kp: float = 20.0
     """Antenna servo stiffness, N m / rad: the antenna is compliant (the paper's springs)."""
     antenna_torque: float = 0.3
@@ -190,7 +193,7 @@ class SimSettings:
     """How far a leg can fold back, rad."""
 
     def __post_init__(self):
-        for name in ("timestep", "impratio", "solref_timeconst", "kp", "antenna_radius", "antenna_kp",
+        for name in ("timestep", "impratio", "solref_timeconst", "kp", "antenna_radius", "antenna_tip_radius", "antenna_kp",
                      "antenna_torque", "antenna_fold", "antenna_travel", "antenna_spring", "antenna_preload", "ground_friction",
                      "toe_travel", "toe_stiffness"):
             value = getattr(self, name)
@@ -333,10 +336,11 @@ def add_robot(spec: mujoco.MjSpec, design: RobotDesign, settings: SimSettings = 
     if settings.antenna_contact == "tip":
         shaft.contype = shaft.conaffinity = 0
         ant.add_geom(default=classes["antenna"], name=ANTENNA_TIP_GEOM, type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                     pos=[design.antenna.length, 0, 0], size=[2.0 * settings.antenna_radius, 0, 0])
+                     pos=[design.antenna.length, 0, 0], size=[settings.antenna_tip_radius, 0, 0])
     bodies[ant_id] = ant
     _add_touch(spec, ant, "antenna", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-               fromto=[0, 0, 0, design.antenna.length, 0, 0], size=[4.0 * settings.antenna_radius, 0, 0])
+               fromto=[0, 0, 0, design.antenna.length, 0, 0],
+               size=[max(4.0 * settings.antenna_radius, 2.0 * settings.antenna_tip_radius), 0, 0])
     # legs, each with a sprung toe (TOE_JOINTS); the springs are preloaded so that, with
     # half the feet in stance, the robot stands at its design height
     droop = design.leg_droop

@@ -395,7 +395,7 @@ def test_template_targets_are_the_template_then_the_overrides_then_the_limits(pa
 def test_feedback_sim_is_the_papers_controller_with_three_choices_changed(paper):
     from controller import SIM_RAISE_GAIN, make_controller
     ours, theirs = make_controller("feedback-sim", paper), make_controller("feedback", paper)
-    assert ours.head.k_raise == SIM_RAISE_GAIN == 3.0 and theirs.head.k_raise == 2.0
+    assert ours.head.k_raise == SIM_RAISE_GAIN == 2.5 and theirs.head.k_raise == 2.0
     assert ours.pitch_down.selection == "rearmost-supported" and theirs.pitch_down.selection == "smallest"
     assert ours.config.raise_priority and not theirs.config.raise_priority
     assert ours.head.a == theirs.head.a == paper.head_joint_height

@@ -69,14 +69,14 @@ def test_scenario_cli_runs_and_reports_the_paper(capsys):
 
 
 def test_feedback_sim_climbs_the_20_cm_box_where_the_papers_values_do_not(capsys):
-    """Seed 8 of the 20 cm box: with the paper's pitch-down selection the robot gets its
+    """Seed 0 of the 20 cm box: with the paper's pitch-down selection the robot gets its
     head onto the top and stalls there, segment 2 served while segment 4 hangs off the
-    near edge (docs/sim_model.md, "Why the other selection"); feedback-sim climbs it. A
-    real 14-cycle trial each (about 2 s)."""
+    near edge, and turns (docs/sim_model.md, "Why the other selection"); feedback-sim
+    climbs it. A real 14-cycle trial each (about 2 s)."""
     import json
     runs = {}
     for extra in ([], ["--controller", "feedback-sim"]):
-        code, out, err = run(capsys, "sim", "--scenario", "box-20", "--randomize", "--seed", "8", "--json", *extra)
+        code, out, err = run(capsys, "sim", "--scenario", "box-20", "--randomize", "--seed", "0", "--json", *extra)
         assert code == 0, err
         summary = json.loads(out)
         runs[summary["controller"]] = summary
@@ -103,14 +103,14 @@ def test_the_default_swing_lift_puts_the_heads_feet_on_the_bundle(paper):
 def test_the_default_toes_keep_every_segment_standing_on_flat_ground(paper):
     """On flat ground the feedback controller must walk like the open loop: no segment may
     read as floating. With the default toes (1500 N/m) no segment's duty factor goes
-    below 0.2; with the old 2000 N/m a segment dips under it, the pitch-down bends
+    below 0.2; with the old 2000 N/m a segment dips under it (seed 1), the pitch-down bends
     the joint ahead of it, which lifts it further, and the head joint stays pitched down
     (docs/sim_model.md, "The toe stiffness"). Two real 8-cycle trials (about 1 s)."""
     default = SimSettings().toe_stiffness
     assert default == 1500.0
     locked = {}
     for stiffness in (2000.0, default):
-        config = scenario("box-15").trial(paper, PAPER_GAIT, seed=0, randomize=True,
+        config = scenario("box-15").trial(paper, PAPER_GAIT, seed=1, randomize=True,
                                           settings=SimSettings(toe_stiffness=stiffness))
         config = dataclasses.replace(config, obstacle=None, controller="feedback-sim", cycles=8)
         log = run_trial(config).log.arrays()
@@ -136,3 +136,28 @@ def test_the_servos_back_emf_climbs_the_tall_bundle(paper):
         outcomes[speed] = (result.outcome, float(result.series.head[-1, 0]))
     assert outcomes[SimSettings().servo_no_load_speed][0] == "success"
     assert outcomes[math.inf][0] == "timeout" and outcomes[math.inf][1] < 0.1
+
+
+def test_the_antennas_tip_does_not_wedge_under_the_lowest_tube(paper):
+    """Seed 0 of the 16.8 cm cylinders (it starts 1.4 cm farther than the nominal 5 cm),
+    the paper's controller: with the old 6 mm tip the antenna slides along the ground under
+    the lowest tube, where the gap's 40 deg opening is under twice the friction angle, and
+    stays pinned there to the end, the head never raised; the default 1.5 cm tip meets the
+    tube's front instead, and the robot climbs (docs/sim_model.md, "The antenna's tip").
+    Two real 10-cycle trials (about 2 s)."""
+    import mujoco
+    assert SimSettings().antenna_tip_radius == 0.015
+    ends = {}
+    for radius in (0.006, SimSettings().antenna_tip_radius):
+        config = scenario("cylinders-15").trial(paper, PAPER_GAIT, seed=0, randomize=True,
+                                                settings=SimSettings(antenna_tip_radius=radius))
+        tip = []
+
+        def record(model, data):
+            tip.append(data.geom_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "antenna_tip")].copy())
+        result = run_trial(config, observer=record)
+        ends[radius] = (result.outcome, tip[len(tip) // 2:])
+    outcome, late = ends[0.006]
+    assert outcome == "timeout"
+    assert all(0.0 < x < 0.045 and z < 0.012 for x, _, z in late)    # under the tube's front half
+    assert ends[SimSettings().antenna_tip_radius][0] == "success"
