@@ -9,6 +9,12 @@ heading are the same and the friction is drawn within +-10 % of each), and plots
 joint's height against h0 and the box, segment 2's pitch, and the head joint's distance
 to the face.
 
+docs/figures/face_walk.png was drawn on 2026-12-19, with the antenna's 6 mm tip and
+`feedback-sim`'s K_p1 = 3 (the head crosses at mu = 0.71). With the 1.5 cm tip and
+K_p1 = 2.5 (2026-12-21) the same draw still walks segment 2 up the face at mu = 0.71
+(42 deg nose-up, the head joint up to 39.2 cm) but times out, and the limit check's
+climbs above b1 at mu = 0.7 are down to 4 of 10 at 27.5 cm.
+
     python benchmarks/face_walk.py [--height 0.30] [--seed 7] [--out docs/figures/face_walk.png]
 """
 

@@ -30,12 +30,12 @@ from sim.scenarios import scenario
 from sim.trial import run_trial
 
 # The figures in docs/ of this script, box20_first_raise.py and friction_first_raise.py
-# were traced with the swing lift of pi/4, toes of 2000 N/m and servos without a top
-# speed, the defaults until 2026-12-18 and 2026-12-19 (docs/sim_model.md, "The swing
-# lift", "The toe stiffness" and "The servos' speed"); keep them so that a rerun redraws
-# those figures.
+# were traced with the swing lift of pi/4, toes of 2000 N/m, servos without a top speed
+# and the antenna's 6 mm tip, the defaults until 2026-12-18, 2026-12-19 and 2026-12-21
+# (docs/sim_model.md, "The swing lift", "The toe stiffness", "The servos' speed" and "The
+# antenna's tip"); keep them so that a rerun redraws those figures.
 FIGURE_GAIT = PAPER_GAIT.replace(lift_amplitude=math.pi / 4)
-FIGURE_SETTINGS = SimSettings(toe_stiffness=2000.0, servo_no_load_speed=math.inf)
+FIGURE_SETTINGS = SimSettings(toe_stiffness=2000.0, servo_no_load_speed=math.inf, antenna_tip_radius=0.006)
 
 HEAD_GEOM = "segment_1_box"
 HEAD_JOINT = "body_pitch_1"
