@@ -39,7 +39,7 @@ import numpy as np
 from .design import _number, _non_negative, _positive, _set
 from .errors import DesignError
 
-__all__ = ["GaitParameters", "GaitPose", "GaitTemplate", "gait_pose", "phase_grid", "PAPER_GAIT"]
+__all__ = ["GaitParameters", "GaitPose", "GaitTemplate", "gait_pose", "in_stance", "phase_grid", "PAPER_GAIT", "STANCE_TIE"]
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,21 @@ class GaitPose:
         return len(self.phase)
 
 
+STANCE_TIE = 1e-9
+"""rad: a leg phase this close to a stance/swing boundary is classed by the boundary, not by
+rounding: the phase where stance ends (2 pi D) is swing and the one where it begins
+(0, or 2 pi) is stance. The pose is the same either way (the lift is 0 and the shoulder
+at its extreme there), but the stance flag picks the bounds' supports, and phases at a
+boundary are exact where the wave number and D are round numbers. The CasADi bounds use
+the same rule (:mod:`climbcap.optimize`)."""
+
+
+def in_stance(phi, duty_factor):
+    """Stance flag of leg phases ``phi`` in [0, 2 pi) (rad) for duty factor ``duty_factor``
+    (eq. 1: stance while phi < 2 pi D), with :data:`STANCE_TIE` at the boundaries."""
+    return (phi < 2.0 * np.pi * duty_factor - STANCE_TIE) | (phi > 2.0 * np.pi - STANCE_TIE)
+
+
 def phase_grid(samples: int) -> np.ndarray:
     """``samples`` gait phases evenly covering one cycle, rad."""
     if samples < 1:
@@ -143,7 +158,7 @@ class GaitTemplate:
     def _legs(self, phi: np.ndarray):
         g = self.gait
         D = g.duty_factor
-        stance = phi < 2.0 * np.pi * D
+        stance = in_stance(phi, D)
         swing = (phi - 2.0 * np.pi * D) / (2.0 * np.pi * (1.0 - D))      # 0..1 in swing
         shoulder = np.where(stance, g.leg_amplitude * np.cos(phi / (2.0 * D)),
                             -g.leg_amplitude * np.cos(np.pi * swing))

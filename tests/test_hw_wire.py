@@ -166,6 +166,9 @@ def test_startup_sequence(config):
         seq = [(r.packet.name, r.packet.dxl_id, struct.unpack_from("<H", r.packet.params)[0]
                 if r.packet.name in ("READ", "WRITE", "SYNC_WRITE", "FAST_SYNC_READ") else None)
                for r in _sent(emu)]
+    # a reply that times out on a busy host is retried (ServoBus.attempts): the same
+    # request twice in a row; the order of the transactions is what is checked here
+    seq = [s for k, s in enumerate(seq) if k == 0 or s != seq[k - 1]]
     ids = list(config.ids)
     n = len(ids)
     assert seq[:n] == [("PING", i, None) for i in ids]

@@ -226,3 +226,30 @@ def test_the_parser_does_not_load_casadi():
             "print('casadi' in sys.modules, 'climbcap.optimize._exact' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_a_leg_exactly_at_the_stance_boundary_is_classed_alike(paper):
+    """With round gait numbers a leg phase can land exactly on a stance/swing boundary.
+    Both sides class it by the boundary (climbcap.gait.STANCE_TIE), not by their rounding,
+    so the supports, and the margins, agree. The design and gait are the example
+    Hypothesis found (2026-12-21): at phase index 10 one leg is at phi = pi = 2 pi D, 4.4 cm
+    above the ground; the numerics took it for a stance foot within the stance gap and the
+    CasADi function for a swing foot, and the margins were 4.4e-5 m apart."""
+    import dataclasses
+    from climbcap.gait import in_stance
+    assert not in_stance(np.array([2 * np.pi * 0.5 - 1e-15]), 0.5)[0]       # stance ends: swing
+    assert in_stance(np.array([2 * np.pi - 1e-15]), 0.5)[0]                 # stance begins
+    design = dataclasses.replace(
+        paper, n_segments=6, mu=1.0, belly_clearance=0.05,
+        body=dataclasses.replace(paper.body, segment_pitch=0.24666666666666667, length=0.12333333333333334,
+                                 width=0.08, height=0.035, joint_height=0.01),
+        head=dataclasses.replace(paper.head, length=0.1575, box_length=0.07875),
+        legs=dataclasses.replace(paper.legs, setback=0.07875, attach_height=0.015, length=0.064125,
+                                 foot_radius=0.008),
+        antenna=dataclasses.replace(paper.antenna, length=0.1174934725848564),
+        masses=dataclasses.replace(paper.masses, head=0.25, segment=0.12, leg=0.06, antenna=0.03,
+                                   electronics=0.15, electronics_segment=1))
+    gait = PAPER_GAIT.replace(vertical_amplitude=0.5, leg_amplitude=0.5, body_amplitude=0.0, wave_number=2.0)
+    report = analyze(design, gait)
+    out = _exact(design, gait)
+    assert np.abs(out["margins"] - report.stability.margin).max() < 1e-9 * report.bounds.L

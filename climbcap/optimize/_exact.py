@@ -20,6 +20,7 @@ from functools import lru_cache
 
 import casadi as ca
 
+from ..gait import STANCE_TIE
 from ..symbolic import DESIGN_PARAMETERS, GAIT_PARAMETERS, chain_kinematics
 
 __all__ = ["bounds_function", "WALK_STEPS", "GRAVITY"]
@@ -63,7 +64,7 @@ def _leg_angles(G: dict, N: int, tau: float, mirror: bool):
         for s in range(2):
             raw = tau - (xi / N + 0.5) * math.pi - shift * k + side_shift[s]
             phi = raw - 2 * math.pi * ca.floor(raw / (2 * math.pi))
-            st = phi < 2 * math.pi * D
+            st = ca.logic_or(phi < 2 * math.pi * D - STANCE_TIE, phi > 2 * math.pi - STANCE_TIE)
             swing = (phi - 2 * math.pi * D) / (2 * math.pi * (1 - D))
             rs.append(ca.if_else(st, G["leg_amplitude"] * ca.cos(phi / (2 * D)),
                                  -G["leg_amplitude"] * ca.cos(math.pi * swing)))
