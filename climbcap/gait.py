@@ -159,6 +159,7 @@ class GaitTemplate:
         g = self.gait
         D = g.duty_factor
         stance = in_stance(phi, D)
+        phi = np.where(phi > 2.0 * np.pi - STANCE_TIE, phi - 2.0 * np.pi, phi)   # the tie at 2 pi is 0
         swing = (phi - 2.0 * np.pi * D) / (2.0 * np.pi * (1.0 - D))      # 0..1 in swing
         shoulder = np.where(stance, g.leg_amplitude * np.cos(phi / (2.0 * D)),
                             -g.leg_amplitude * np.cos(np.pi * swing))

@@ -64,7 +64,9 @@ def _leg_angles(G: dict, N: int, tau: float, mirror: bool):
         for s in range(2):
             raw = tau - (xi / N + 0.5) * math.pi - shift * k + side_shift[s]
             phi = raw - 2 * math.pi * ca.floor(raw / (2 * math.pi))
-            st = ca.logic_or(phi < 2 * math.pi * D - STANCE_TIE, phi > 2 * math.pi - STANCE_TIE)
+            wrap = phi > 2 * math.pi - STANCE_TIE                 # the tie at 2 pi is 0 (stance)
+            st = ca.logic_or(phi < 2 * math.pi * D - STANCE_TIE, wrap)
+            phi = ca.if_else(wrap, phi - 2 * math.pi, phi)
             swing = (phi - 2 * math.pi * D) / (2 * math.pi * (1 - D))
             rs.append(ca.if_else(st, G["leg_amplitude"] * ca.cos(phi / (2 * D)),
                                  -G["leg_amplitude"] * ca.cos(math.pi * swing)))
