@@ -116,10 +116,15 @@ boundary are exact where the wave number and D are round numbers. The CasADi bou
 the same rule (:mod:`climbcap.optimize`)."""
 
 
+def _wrap_tie(phi):
+    """Leg phases in [0, 2 pi) with the tie at 2 pi (within :data:`STANCE_TIE`) moved to 0."""
+    return np.where(phi > 2.0 * np.pi - STANCE_TIE, phi - 2.0 * np.pi, phi)
+
+
 def in_stance(phi, duty_factor):
     """Stance flag of leg phases ``phi`` in [0, 2 pi) (rad) for duty factor ``duty_factor``
     (eq. 1: stance while phi < 2 pi D), with :data:`STANCE_TIE` at the boundaries."""
-    return (phi < 2.0 * np.pi * duty_factor - STANCE_TIE) | (phi > 2.0 * np.pi - STANCE_TIE)
+    return _wrap_tie(phi) < 2.0 * np.pi * duty_factor - STANCE_TIE
 
 
 def phase_grid(samples: int) -> np.ndarray:
@@ -158,8 +163,8 @@ class GaitTemplate:
     def _legs(self, phi: np.ndarray):
         g = self.gait
         D = g.duty_factor
+        phi = _wrap_tie(phi)
         stance = in_stance(phi, D)
-        phi = np.where(phi > 2.0 * np.pi - STANCE_TIE, phi - 2.0 * np.pi, phi)   # the tie at 2 pi is 0
         swing = (phi - 2.0 * np.pi * D) / (2.0 * np.pi * (1.0 - D))      # 0..1 in swing
         shoulder = np.where(stance, g.leg_amplitude * np.cos(phi / (2.0 * D)),
                             -g.leg_amplitude * np.cos(np.pi * swing))

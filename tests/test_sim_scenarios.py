@@ -145,7 +145,7 @@ def test_the_antennas_tip_does_not_wedge_under_the_lowest_tube(paper):
     stays pinned there to the end, the head never raised; the default 1.5 cm tip meets the
     tube's front instead, and the robot climbs (docs/sim_model.md, "The antenna's tip").
     Two real 10-cycle trials (about 2 s)."""
-    import mujoco
+    from sim.mjcf import ANTENNA_TIP_GEOM
     assert SimSettings().antenna_tip_radius == 0.015
     ends = {}
     for radius in (0.006, SimSettings().antenna_tip_radius):
@@ -154,7 +154,7 @@ def test_the_antennas_tip_does_not_wedge_under_the_lowest_tube(paper):
         tip = []
 
         def record(model, data):
-            tip.append(data.geom_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "antenna_tip")].copy())
+            tip.append(data.geom_xpos[model.geom(ANTENNA_TIP_GEOM).id].copy())
         result = run_trial(config, observer=record)
         ends[radius] = (result.outcome, tip[len(tip) // 2:])
     outcome, late = ends[0.006]
