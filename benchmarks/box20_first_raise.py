@@ -53,12 +53,12 @@ class _SideCamera:
         self.times.pop(0)
         import mujoco
         if self.renderer is None:
-            from sim.video import VideoError, _make_renderer
+            from sim.video import VideoError, make_renderer
             model.vis.global_.offwidth = max(model.vis.global_.offwidth, FRAME_SIZE[0])
             model.vis.global_.offheight = max(model.vis.global_.offheight, FRAME_SIZE[1])
             model.vis.global_.fovy = 14.0          # a long lens: nearly a side elevation
             try:
-                self.renderer = _make_renderer(model, *FRAME_SIZE)
+                self.renderer = make_renderer(model, *FRAME_SIZE)
             except VideoError as exc:
                 self.error = str(exc)
                 return

@@ -60,7 +60,7 @@ import numpy as np  # noqa: E402
 
 from climbcap.errors import ClimbcapError  # noqa: E402
 
-__all__ = ["VideoError", "record_video", "check_video_path", "CAMERA", "CAMERA_SMOOTHING"]
+__all__ = ["VideoError", "record_video", "check_video_path", "make_renderer", "CAMERA", "CAMERA_SMOOTHING"]
 
 CAMERA = {"azimuth": 78.0, "elevation": -27.0, "distance": 1.65, "lead": 0.06}
 """Camera pose, MuJoCo's free-camera convention (deg, m): azimuth 90 would look straight
@@ -154,7 +154,7 @@ def _context_class(backend: str):
     return GLContext
 
 
-def _make_renderer(model, width: int, height: int):
+def make_renderer(model, width: int, height: int):
     """A ``mujoco.Renderer``, trying ``MUJOCO_GL``'s backend and then the headless ones.
 
     MuJoCo reads ``MUJOCO_GL`` once, at import; when it was imported with a backend that
@@ -219,7 +219,7 @@ class _Recorder:
         vis.quality.shadowsize = _SHADOW_SIZE
         vis.map.fogstart, vis.map.fogend = _HAZE[0] / extent, _HAZE[1] / extent
         vis.rgba.fog[:3] = _SKY
-        self.renderer = _make_renderer(model, self.width, self.height)
+        self.renderer = make_renderer(model, self.width, self.height)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.azimuth, self.camera.elevation = CAMERA["azimuth"], CAMERA["elevation"]
