@@ -120,6 +120,11 @@ class FeedbackConfig:
     """True: while the head law raises the head (its "raise" branch) the pitch-down
     controller does not take the head joint. False (the paper): the pitch-down controller
     has priority on the head joint always."""
+    pitch_after_raise: bool = False
+    """True: the pitch-down controller waits for the head law's first raise (the paper's
+    drag phase follows the raise-up), so segments that read as floating before the robot
+    has met an obstacle (on the lip and curved floor of a pipe) are not served. False
+    (the paper's equations): it acts from the first decision."""
 
 
 class FeedbackController(_TemplateController):
@@ -144,6 +149,7 @@ class FeedbackController(_TemplateController):
         self._start: float | None = None
         self._next_decision = math.inf
         self._head_angle = 0.0
+        self._raised = False                       # has the head law raised the head yet
         self._branch = "warm-up"
         self._floating = 0
         self._pitch_joint = 0
@@ -191,9 +197,12 @@ class FeedbackController(_TemplateController):
                               est.hits, est.samples)
         command = self.head.command(est.z_max, est.z_min)
         self._head_angle, self._branch = command.angle, command.branch
+        self._raised = self._raised or command.branch == "raise"
         segment, joint = self.pitch_down.select(self.duty.floating())
         if joint == 1 and command.branch == "raise" and self.config.raise_priority:
             segment = joint = None                              # the raise keeps the head joint
+        if self.config.pitch_after_raise and not self._raised:
+            segment = joint = None                              # no drag phase before a raise
         self._floating, self._pitch_joint = segment or 0, joint or 0
         self._overrides[2, 0] = self.layout.pitch_index(joint) if joint else -1
 
@@ -215,15 +224,16 @@ the gait's swing lift became pi/3 (docs/sim_model.md, "The antenna's tip")."""
 
 
 def sim_feedback_config(design: RobotDesign) -> FeedbackConfig:
-    """The ``feedback-sim`` controller's configuration: the paper's controller with the three
-    choices the simulated robot needs on the 17.5 and 20 cm boxes (docs/sim_model.md): the
+    """The ``feedback-sim`` controller's configuration: the paper's controller with the four
+    choices the simulated robot needs (docs/sim_model.md): on the 17.5 and 20 cm boxes, the
     raise gain K_p1 = :data:`SIM_RAISE_GAIN` instead of 2, the pitch-down's
     ``"rearmost-supported"`` selection instead of the smallest floating index, and the head
-    law keeping the head joint while it raises the head (``raise_priority``). Every other
-    value is the paper's."""
+    law keeping the head joint while it raises the head (``raise_priority``); in the pipe,
+    the pitch-down waiting for the first raise (``pitch_after_raise``). Every other value
+    is the paper's."""
     return FeedbackConfig(head=HeadController.for_design(design, k_raise=SIM_RAISE_GAIN),
                           pitch_down=PitchDownController.for_design(design, selection="rearmost-supported"),
-                          raise_priority=True)
+                          raise_priority=True, pitch_after_raise=True)
 
 
 CONTROLLER_NAMES = ("feedback", "open-loop", "open-loop-flat", "feedback-sim")

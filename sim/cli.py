@@ -24,10 +24,11 @@ CONTROLLERS = {
                 "ignores --vertical-wave",
     "open-loop": "the wave templates only: without --vertical-wave A_v = 0 (runs "
                  "open-loop-flat), with it the vertical wave (runs open-loop)",
-    "feedback-sim": "the feedback controller with the three choices the simulated robot needs "
-                    "on the 20 cm box: K_p1 = 2.5 deg/cm (the paper: 2), the pitch-down serving the "
-                    "rearmost floating segment that hangs from a standing one, and the head law "
-                    "keeping the head joint while it raises the head (docs/sim_model.md); with "
+    "feedback-sim": "the feedback controller with the four choices the simulated robot needs "
+                    "on the 20 cm box and in the pipe: K_p1 = 2.5 deg/cm (the paper: 2), the "
+                    "pitch-down serving the rearmost floating segment that hangs from a standing "
+                    "one, the head law keeping the head joint while it raises the head, and the "
+                    "pitch-down waiting for the first raise (docs/sim_model.md); with "
                     "--scenario it replaces a feedback scenario's controller",
 }
 
@@ -552,7 +553,8 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
                    help="design file (TOML) or preset name (default: paper)")
     p.add_argument("--feedback", metavar="NAME", default="feedback",
                    help="controller of the feedback scenarios: feedback (the paper's, default) or "
-                        "feedback-sim (the simulator's K_p1, pitch-down selection and raise priority; "
+                        "feedback-sim (the simulator's K_p1, pitch-down selection, raise priority and "
+                        "pitch-down after the first raise; "
                         "docs/sim_model.md)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print the table as JSON")

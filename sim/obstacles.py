@@ -746,6 +746,10 @@ class PipeWithRocks(_Obstacle):
     ends), within ``lateral * radius`` of the centre line, resting on the curved floor
     (fixed ones sunk by a quarter of their height or half the wall, whichever is less;
     free ones, ``free_rocks``, start 2 mm above it, with ``rock_density``).
+    ``rock_rest="flattest"`` stands each rock on its flattest side, the smallest of its
+    three extents vertical, as a loose rock comes to rest (its lowest centre of mass);
+    ``"drawn"`` keeps the extents in the order drawn (x, y, z), which stands some rocks on
+    end: a 7 by 7 cm post 11 cm tall, say (the layout until 2026-12-21).
     ``near_x = x0`` (entrance), ``far_x = x0 + length`` (exit); ``top_height`` is the
     highest rock top (the floor without rocks), not the roof; ``details``: ``axis_z``,
     ``inner_radius``, ``floor_z``, ``ceiling_z`` (None if half), ``staves``, ``rocks``
@@ -763,6 +767,7 @@ class PipeWithRocks(_Obstacle):
     thickness: Value = _num(0.01)
     full: bool = _flag(True)
     rock_shape: str = _text("ellipsoid", ("ellipsoid", "box"))
+    rock_rest: str = _text("flattest", ("flattest", "drawn"))
     free_rocks: bool = _flag(False)
     rock_density: Value = _num(2500.0, unit="kg/m^3")
     lateral: Value = _num(0.5, rule=(0.0, True, 1.0, False), unit="")
@@ -802,6 +807,10 @@ class PipeWithRocks(_Obstacle):
         rocks = []
         for i in range(n):
             sx, sy, sz = (self._draw_size(g) for _ in range(3))
+            if self.rock_rest == "flattest":
+                extents = [sx, sy, sz]
+                sz = extents.pop(int(np.argmin(extents)))       # the smallest one vertical
+                sx, sy = extents
             x = margin + (i + float(g.uniform(0.0, 1.0))) * span / n
             a, bb, c = sx / 2, sy / 2, sz / 2
             lim = max(0.0, min(self.lateral * self.radius, self.radius - max(a, bb) - 0.005))

@@ -240,6 +240,30 @@ def test_with_raise_priority_the_raise_keeps_the_head_joint(paper):
     assert any(r["pitch_joint"] == 2 and r["branch"] == "raise" for r in ctrl3.log.records())
 
 
+def test_with_pitch_after_raise_the_pitch_down_waits_for_the_first_raise(paper):
+    """feedback-sim's pipe choice: a segment that floats before the head law has raised the
+    head is not served; from the first raise on it is, as in the paper's drag phase."""
+    layout = JointLayout.from_design(paper)
+    runs = {}
+    for wait in (False, True):
+        ctrl = FeedbackController(paper, config=FeedbackConfig(pitch_after_raise=wait))
+        for k in range(160):
+            q = np.zeros(len(layout))
+            q[layout.pitch_index(1)] = 0.3
+            cap = [0] * (2 * paper.n_segments)
+            cap[4:6] = [200, 200]                                   # segment 3 never touches
+            fsr = [0, 0] if k < 80 else [1000, 1000]                # hits only from frame 80
+            ctrl.update(SensorFrame.checked(layout, 0.075 * k, k * 2 * math.pi / 40, q, fsr, cap))
+        runs[wait] = ctrl.log.records()
+    for wait, rows in runs.items():
+        first_raise = next(i for i, r in enumerate(rows) if r["branch"] == "raise")
+        before, after = rows[:first_raise], rows[first_raise:]
+        assert any(r["branch"] == "no-hit" for r in before)
+        assert any(r["pitch_joint"] == 2 and r["floating"] == 3 for r in after)
+        served_before = any(r["pitch_joint"] for r in before)
+        assert served_before is (not wait)
+
+
 def _est(ctrl):
     e = ctrl.estimator.estimate()
     return e.z_max, e.z_min
@@ -392,12 +416,13 @@ def test_template_targets_are_the_template_then_the_overrides_then_the_limits(pa
 # The controllers by name.
 # ---------------------------------------------------------------------------------------
 
-def test_feedback_sim_is_the_papers_controller_with_three_choices_changed(paper):
+def test_feedback_sim_is_the_papers_controller_with_four_choices_changed(paper):
     from controller import SIM_RAISE_GAIN, make_controller
     ours, theirs = make_controller("feedback-sim", paper), make_controller("feedback", paper)
     assert ours.head.k_raise == SIM_RAISE_GAIN == 2.5 and theirs.head.k_raise == 2.0
     assert ours.pitch_down.selection == "rearmost-supported" and theirs.pitch_down.selection == "smallest"
     assert ours.config.raise_priority and not theirs.config.raise_priority
+    assert ours.config.pitch_after_raise and not theirs.config.pitch_after_raise
     assert ours.head.a == theirs.head.a == paper.head_joint_height
     assert dataclasses.replace(ours.head, k_raise=2.0) == theirs.head
     assert dataclasses.replace(ours.pitch_down, selection="smallest") == theirs.pitch_down

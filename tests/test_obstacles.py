@@ -377,6 +377,20 @@ def test_pipe_wall_and_rocks():
     assert half.top_height == pytest.approx(t)
 
 
+def test_pipe_rocks_rest_on_their_flattest_side():
+    """The default stands each rock on its smallest extent; ``rock_rest="drawn"`` keeps the
+    drawn order. Both draw the same extents from the same seed."""
+    flat, drawn = (PipeWithRocks(rock_rest=rest).resolve(7).layout for rest in ("flattest", "drawn"))
+    assert any(r.size_z > min(r.size_x, r.size_y) for r in drawn)      # some stand on end
+    for f, d in zip(flat, drawn):
+        assert f.size_z == min(d.size_x, d.size_y, d.size_z) <= min(f.size_x, f.size_y)
+        assert sorted((f.size_x, f.size_y, f.size_z)) == sorted((d.size_x, d.size_y, d.size_z))
+        assert (f.x, f.y, f.yaw) == (d.x, d.y, d.yaw)
+    assert parse_obstacle("pipe:rock_rest=drawn") == PipeWithRocks(rock_rest="drawn")
+    with pytest.raises(ObstacleError, match="rock_rest"):
+        parse_obstacle("pipe:rock_rest=upright")
+
+
 def test_pipe_free_rocks_stay_inside():
     _, model, data, info = scene(PipeWithRocks(free_rocks=True, rocks=4), rng=5)
     assert len(info.bodies) == 4

@@ -102,7 +102,8 @@ def test_the_default_swing_lift_puts_the_heads_feet_on_the_bundle(paper):
 
 def test_the_default_toes_keep_every_segment_standing_on_flat_ground(paper):
     """On flat ground the feedback controller must walk like the open loop: no segment may
-    read as floating. With the default toes (1500 N/m) no segment's duty factor goes
+    read as floating. (The paper's controller: feedback-sim's pitch-down waits for a raise,
+    which flat ground never gives.) With the default toes (1500 N/m) no segment's duty factor goes
     below 0.2; with the old 2000 N/m a segment dips under it (seed 1), the pitch-down bends
     the joint ahead of it, which lifts it further, and the head joint stays pitched down
     (docs/sim_model.md, "The toe stiffness"). Two real 8-cycle trials (about 1 s)."""
@@ -112,7 +113,7 @@ def test_the_default_toes_keep_every_segment_standing_on_flat_ground(paper):
     for stiffness in (2000.0, default):
         config = scenario("box-15").trial(paper, PAPER_GAIT, seed=1, randomize=True,
                                           settings=SimSettings(toe_stiffness=stiffness))
-        config = dataclasses.replace(config, obstacle=None, controller="feedback-sim", cycles=8)
+        config = dataclasses.replace(config, obstacle=None, controller="feedback", cycles=8)
         log = run_trial(config).log.arrays()
         walking = log["time"] > 2 * PAPER_GAIT.period          # the duty window is full
         locked[stiffness] = float((log["pitch_joint"][walking] == 1).mean())
