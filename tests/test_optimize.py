@@ -228,6 +228,29 @@ def test_the_parser_does_not_load_casadi():
     assert out.stdout.split() == ["False", "False"]
 
 
+def test_every_belly_point_on_the_ground_supports_alike(paper):
+    """Without a yaw wave a segment's left and right belly corners touch the ground together.
+    The settling walk ends on three contacts; the CasADi margin once took only those, the
+    numerics every point on the ground, and the example Hypothesis found (2026-12-21) had
+    four belly corners down at phase index 3 (segments 1 and 5, left and right) and margins
+    3.3 cm apart. Both now take every belly point within 1e-6 m of the ground."""
+    import dataclasses
+    design = dataclasses.replace(
+        paper, mu=1.0, belly_clearance=0.04375,
+        body=dataclasses.replace(paper.body, length=0.12333333333333334),
+        head=dataclasses.replace(paper.head, box_length=0.105),
+        legs=dataclasses.replace(paper.legs, setback=0.105, length=0.05709375),
+        antenna=dataclasses.replace(paper.antenna, length=0.10525456919060053),
+        masses=dataclasses.replace(paper.masses, electronics_segment=1))
+    gait = PAPER_GAIT.replace(vertical_amplitude=0.5, leg_amplitude=0.5, body_amplitude=0.0,
+                              wave_number=2.125, mirror=True)
+    report = analyze(design, gait)
+    out = _exact(design, gait)
+    assert out["settled"][0] == 1
+    assert np.abs(out["margins"] - report.stability.margin).max() < 1e-9 * report.bounds.L
+    assert report.stability.margin[3] == pytest.approx(0.0397, abs=1e-4)
+
+
 def test_a_leg_exactly_at_the_stance_boundary_is_classed_alike(paper):
     """With round gait numbers a leg phase can land exactly on a stance/swing boundary.
     Both sides class it by the boundary (climbcap.gait.STANCE_TIE), not by their rounding,

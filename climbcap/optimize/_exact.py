@@ -126,8 +126,7 @@ def _tip(P, n_sup, pivot, dx, dy):
 
 def _walk(Q, n_sup):
     """Replay the settling walk on the columns of ``Q`` (supports, then extra points):
-    (Q in the rest frame with the ground at z = 0, masks of the contact triangle, settled
-    flag)."""
+    (Q in the rest frame with the ground at z = 0, settled flag)."""
     m1 = _masks(_argmin([Q[2, i] for i in range(n_sup)]), n_sup)
     low = _pick(Q, m1)
     Q = Q - ca.repmat(ca.vertcat(0, 0, low[2]), 1, Q.shape[1])
@@ -138,7 +137,6 @@ def _walk(Q, n_sup):
     m2 = _masks(i2, n_sup)
     Q = _rotate(Q, p1, -dy / norm, dx / norm, phi)
     done = 0
-    tri = (m1, m2, m2)
     for _ in range(WALK_STEPS):
         p1, p2 = _pick(Q, m1), _pick(Q, m2)
         ex, ey = p2[0] - p1[0], p2[1] - p1[1]
@@ -162,9 +160,6 @@ def _walk(Q, n_sup):
         l3 = (v0x * v2y - v2x * v0y) / den
         l1 = 1 - l2 - l3
         inside = ca.logic_and(ca.logic_and(l1 >= _INSIDE, l2 >= _INSIDE), l3 >= _INSIDE)
-        newly = ca.logic_and(ca.logic_not(done), inside)
-        tri = tuple([ca.logic_or(ca.logic_and(newly, a), ca.logic_and(ca.logic_not(newly), b))
-                     for a, b in zip(new, old)] for new, old in zip((m1, m2, m3), tri))
         first = ca.logic_and(l1 <= l2, l1 <= l3)
         second = ca.logic_and(ca.logic_not(first), l2 <= l3)
         keep = ca.logic_or(done, inside)
@@ -172,7 +167,7 @@ def _walk(Q, n_sup):
                   [ca.if_else(keep, b, ca.if_else(ca.logic_or(first, second), d, b))
                    for b, d in zip(m2, m3)])
         done = ca.logic_or(done, inside)
-    return Q, tri, ca.logic_and(ok, done)
+    return Q, ca.logic_and(ok, done)
 
 
 def _margin(xs, ys, included, cx, cy):
@@ -237,18 +232,20 @@ def phase_function(N: int, electronics_segment: int, mirror: bool,
     vx = ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]),
                     ca.horzcat(-v[1], v[0], 0))
     Q = (ca.DM.eye(3) + vx + vx @ vx / (1 + up[2])) @ Q             # up -> +z
-    Q, tri, settled = _walk(Q, n_sup)
+    Q, settled = _walk(Q, n_sup)
     hooks = ca.vertcat(*[ca.sqrt(ca.dot(h, h) - ca.dot(h, ch.head_axis) ** 2) for h in ch.hooks])
     z = [Q[2, i] for i in range(n_sup)]
     included = [ca.logic_or(z[m] <= CONTACT_TOLERANCE,
                             ca.logic_and(stance[m], z[m] <= STANCE_GAP_TOLERANCE))
                 for m in range(2 * N)]
     xs, ys = [Q[0, m] for m in range(2 * N)], [Q[1, m] for m in range(2 * N)]
-    for m in tri:                          # a contact on the belly is a support too
-        p = _pick(Q, m)
-        xs.append(p[0])
-        ys.append(p[1])
-        included.append(sum(m[2 * N:], 0) > 0.5)
+    # every belly point on the ground is a support too, as in the numerics, not only the
+    # settling walk's last three: without a yaw wave a segment's left and right corners
+    # touch together, and the walk ends on one of the two
+    for m in range(2 * N, n_sup):
+        xs.append(Q[0, m])
+        ys.append(Q[1, m])
+        included.append(z[m] <= CONTACT_TOLERANCE)
     edges = ca.vertcat(*_margin(xs, ys, included, Q[0, n_sup], Q[1, n_sup]))
     feet = ca.vertcat(*z[:2 * N])
     return ca.Function("phase", [d, g, tau],
