@@ -31,8 +31,10 @@ from sim.trial import run_trial
 
 FIRST_FAR_EDGE = 0.45
 """x of the first box's far edge, m (both boxes are 45 cm deep; the first starts at 0)."""
-NEAR_SECOND = 0.80
-"""x the head joint reaches 15 cm before the second box's face (0.5 m gap), m."""
+APPROACH = 0.15
+"""How far before the second box's face the heading is read, m (x = 0.80 m with the 0.5 m gap)."""
+ON_TOP = 0.16
+"""Head-joint height, m, above which a head joint over the second box (13 cm) is on its top."""
 
 
 def run_draw(controller: str, seed: int, gap: float | None = None) -> dict:
@@ -46,13 +48,13 @@ def run_draw(controller: str, seed: int, gap: float | None = None) -> dict:
     head, centre, time = series.head, series.centre, series.time
     second_near = FIRST_FAR_EDGE + (0.5 if gap is None else gap)
     on_second = ((head[:, 0] > second_near) & (head[:, 0] < second_near + 0.45)
-                 & (np.abs(head[:, 1]) < result.half_width) & (head[:, 2] > 0.16))
+                 & (np.abs(head[:, 1]) < result.half_width) & (head[:, 2] > ON_TOP))
     heading = np.degrees(np.arctan2(head[:, 1] - centre[:, 1], head[:, 0] - centre[:, 0]))
 
     def first(mask):
         return float(time[np.argmax(mask)]) if mask.any() else None
 
-    near = head[:, 0] > second_near - 0.15
+    near = head[:, 0] > second_near - APPROACH
     return {"seed": seed, "outcome": result.outcome, "time": time, "x": head[:, 0], "heading": heading,
             "left_first": first(head[:, 0] > FIRST_FAR_EDGE), "near_second": first(near),
             "on_second": first(on_second),
