@@ -124,7 +124,12 @@ def _wrap_tie(phi):
 def in_stance(phi, duty_factor):
     """Stance flag of leg phases ``phi`` in [0, 2 pi) (rad) for duty factor ``duty_factor``
     (eq. 1: stance while phi < 2 pi D), with :data:`STANCE_TIE` at the boundaries."""
-    return _wrap_tie(phi) < 2.0 * np.pi * duty_factor - STANCE_TIE
+    return _stance_of_wrapped(_wrap_tie(phi), duty_factor)
+
+
+def _stance_of_wrapped(phi, duty_factor):
+    """:func:`in_stance` of phases already through :func:`_wrap_tie`."""
+    return phi < 2.0 * np.pi * duty_factor - STANCE_TIE
 
 
 def phase_grid(samples: int) -> np.ndarray:
@@ -163,8 +168,8 @@ class GaitTemplate:
     def _legs(self, phi: np.ndarray):
         g = self.gait
         D = g.duty_factor
-        phi = _wrap_tie(phi)
-        stance = in_stance(phi, D)
+        phi = _wrap_tie(phi)                       # the shoulder formula needs it too
+        stance = _stance_of_wrapped(phi, D)
         swing = (phi - 2.0 * np.pi * D) / (2.0 * np.pi * (1.0 - D))      # 0..1 in swing
         shoulder = np.where(stance, g.leg_amplitude * np.cos(phi / (2.0 * D)),
                             -g.leg_amplitude * np.cos(np.pi * swing))

@@ -4,7 +4,7 @@ Needs only numpy and the design description (``climbcap.design``, ``climbcap.gai
 it never imports mujoco, pinocchio or casadi, so it runs on a robot's onboard computer.
 """
 
-from .controllers import (CONTROLLER_NAMES, SIM_RAISE_GAIN, FeedbackConfig, FeedbackController,
+from .controllers import (CONTROLLER_NAMES, SIM_FEEDBACK_CHOICES, SIM_RAISE_GAIN, FeedbackConfig, FeedbackController,
                           OpenLoopController, make_controller, sim_feedback_config)
 from .estimator import (ANTENNA_AMPLITUDE, ANTENNA_FREQUENCY, AntennaEstimate, AntennaEstimator,
                         extreme_means, probe_angle, tip_height)
@@ -18,7 +18,7 @@ from .replay import ReplayResult, replay
 from .sensing import DutyFactorTracker, SensingConfig, antenna_hit, foot_contact
 
 __all__ = [
-    "CONTROLLER_NAMES", "SIM_RAISE_GAIN", "FeedbackConfig", "FeedbackController", "OpenLoopController",
+    "CONTROLLER_NAMES", "SIM_FEEDBACK_CHOICES", "SIM_RAISE_GAIN", "FeedbackConfig", "FeedbackController", "OpenLoopController",
     "make_controller", "sim_feedback_config",
     "ANTENNA_AMPLITUDE", "ANTENNA_FREQUENCY", "AntennaEstimate", "AntennaEstimator",
     "extreme_means", "probe_angle", "tip_height",

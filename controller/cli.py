@@ -10,14 +10,16 @@ import argparse
 import math
 import sys
 
+from .controllers import SIM_FEEDBACK_CHOICES
+
 __all__ = ["add_replay_parser", "CONTROLLERS"]
 
 CONTROLLERS = {
     "feedback": "the paper's tactile feedback controller (head and pitch-down laws)",
     "open-loop": "the wave templates with the vertical wave, antenna probing",
     "open-loop-flat": "the wave templates without the vertical wave (A_v = 0)",
-    "feedback-sim": "the feedback controller with the simulator's K_p1 = 2.5, pitch-down selection "
-                    "and raise priority (docs/sim_model.md)",
+    "feedback-sim": f"the feedback controller with the simulator's choices: {SIM_FEEDBACK_CHOICES} "
+                    "(docs/sim_model.md)",
 }
 
 _DESCRIPTION = """\

@@ -223,6 +223,14 @@ in 100 of 160 draws where 3 climbs 63. It was 3 until the tip grew from 6 mm, an
 the gait's swing lift became pi/3 (docs/sim_model.md, "The antenna's tip")."""
 
 
+SIM_FEEDBACK_CHOICES = (f"K_p1 = {SIM_RAISE_GAIN:g} deg/cm (the paper: 2), the pitch-down serving the "
+                        "rearmost floating segment that hangs from a standing one, the head law keeping "
+                        "the head joint while it raises the head, and the pitch-down waiting for the "
+                        "head law's first raise")
+"""``feedback-sim``'s four choices in words (:func:`sim_feedback_config`), for the CLIs' help
+and the reproduction's report."""
+
+
 def sim_feedback_config(design: RobotDesign) -> FeedbackConfig:
     """The ``feedback-sim`` controller's configuration: the paper's controller with the four
     choices the simulated robot needs (docs/sim_model.md): on the 17.5 and 20 cm boxes, the

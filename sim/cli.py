@@ -17,6 +17,8 @@ import os
 import sys
 import time
 
+from controller import SIM_FEEDBACK_CHOICES
+
 __all__ = ["add_sim_parser", "CONTROLLERS", "HEIGHT_FIELDS"]
 
 CONTROLLERS = {
@@ -25,11 +27,8 @@ CONTROLLERS = {
     "open-loop": "the wave templates only: without --vertical-wave A_v = 0 (runs "
                  "open-loop-flat), with it the vertical wave (runs open-loop)",
     "feedback-sim": "the feedback controller with the four choices the simulated robot needs "
-                    "on the 20 cm box and in the pipe: K_p1 = 2.5 deg/cm (the paper: 2), the "
-                    "pitch-down serving the rearmost floating segment that hangs from a standing "
-                    "one, the head law keeping the head joint while it raises the head, and the "
-                    "pitch-down waiting for the first raise (docs/sim_model.md); with "
-                    "--scenario it replaces a feedback scenario's controller",
+                    f"on the 20 cm box and in the pipe: {SIM_FEEDBACK_CHOICES} (docs/sim_model.md); "
+                    "with --scenario it replaces a feedback scenario's controller",
 }
 
 HEIGHT_FIELDS = {"box": "height", "cylinders": "height", "pile": "max_height"}
@@ -553,9 +552,7 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
                    help="design file (TOML) or preset name (default: paper)")
     p.add_argument("--feedback", metavar="NAME", default="feedback",
                    help="controller of the feedback scenarios: feedback (the paper's, default) or "
-                        "feedback-sim (the simulator's K_p1, pitch-down selection, raise priority and "
-                        "pitch-down after the first raise; "
-                        "docs/sim_model.md)")
+                        f"feedback-sim (the paper's with {SIM_FEEDBACK_CHOICES}; docs/sim_model.md)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(func=_cmd_reproduce)

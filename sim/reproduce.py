@@ -164,11 +164,10 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
             result.files.update(_plots(store, results, out, specs[0].design, specs[0].gait, feedback))
     result.files["markdown"] = out / "reproduce.md"
     result.files["json"] = out / "reproduce.json"
-    from controller import SIM_RAISE_GAIN
+    from controller import SIM_FEEDBACK_CHOICES
     note = "" if feedback == "feedback" else (
         f"The feedback scenarios ran with controller `{feedback}`: the paper's controller with the "
-        f"simulator's K_p1 = {SIM_RAISE_GAIN:g} deg/cm, pitch-down selection, raise priority and "
-        "pitch-down after the first raise (docs/sim_model.md).\n\n")
+        f"simulator's four choices, {SIM_FEEDBACK_CHOICES} (docs/sim_model.md).\n\n")
     result.files["markdown"].write_text("# Reproduction: paper vs simulation\n\n" + note + result.markdown() + "\n")
     result.files["json"].write_text(json.dumps(result.as_dict(), indent=2) + "\n")
     return result
