@@ -236,6 +236,8 @@ def _cmd_emulate(args) -> int:
                 raise emu.error
     if args.sim is not None:
         p = emu.physics
-        print(f"simulation: {p.final_outcome()} after {p.steps} ticks"
-              + (f" (success at {p.time_to_success:.2f} s)" if p.time_to_success else ""), file=sys.stderr)
+        outcome, reason = p.ending()
+        print(f"simulation: {outcome} after {p.steps} ticks"
+              + (f" (success at {p.time_to_success:.2f} s)" if p.time_to_success else "")
+              + (f" ({reason})" if reason else ""), file=sys.stderr)
     return 0

@@ -73,10 +73,6 @@ class SimPhysics:
         return self.world.outcome
 
     @property
-    def reason(self) -> str:
-        return self.world.reason
-
-    @property
     def time_to_success(self) -> float | None:
         return self.world.time_to_success
 
@@ -142,9 +138,9 @@ class SimPhysics:
         s = self.world.series()
         return {"time": s.time, "head": s.head, "centre": s.centre}
 
-    def final_outcome(self) -> str:
-        """The outcome with :func:`sim.trial.run_trial`'s rules."""
-        return self.world.final_outcome()
+    def ending(self) -> tuple[str, str]:
+        """The outcome and its reason, with :func:`sim.trial.run_trial`'s rules."""
+        return self.world.ending()
 
 
 def sim_emulator(robot: RobotConfig, trial, **kwargs):
@@ -211,8 +207,9 @@ def run_hil_trial(robot: RobotConfig, trial, *, log_dir=None, realtime: bool = F
         finally:
             bus.close()
             board.close()
-    result = HilResult(loop, physics.final_outcome(), physics.time_to_success, physics.series(), physics.far_x,
-                       physics.reason, physics.steps, emu)
+    outcome, reason = physics.ending()
+    result = HilResult(loop, outcome, physics.time_to_success, physics.series(), physics.far_x, reason,
+                       physics.steps, emu)
     if log_dir is not None:
         from .trial_log import write_trial_log
         write_trial_log(log_dir, loop, robot, source="hil", controller=trial.controller, cycles=trial.cycles,
@@ -255,8 +252,9 @@ def run_reference_trial(robot: RobotConfig, trial) -> HilResult:
         if physics.outcome is not None:
             break
     result.end, result.log = "completed", controller.log
-    return HilResult(result, physics.final_outcome(), physics.time_to_success, physics.series(), physics.far_x,
-                     physics.reason, physics.steps)
+    outcome, reason = physics.ending()
+    return HilResult(result, outcome, physics.time_to_success, physics.series(), physics.far_x, reason,
+                     physics.steps)
 
 
 LOCKSTEP_TIMEOUT_MS = 1000.0

@@ -73,8 +73,9 @@ outcomes:
             far edge, over the obstacle), with the time it happened; the trial stops there
   detour    the head passed the far edge beside the obstacle: the robot walked around it,
             a failure to climb; the trial stops there
-  stuck     no success, and the robot's centre advanced less than 1 cm over the last cycle
-  timeout   no success, but still moving at the end
+  stuck     no success, and the robot's centre advanced less than 1 cm per gait cycle
+            over the last 3 cycles (cycle means: swaying in place is not progress)
+  timeout   no success, but still advancing at the end
   diverged  the simulation broke down (NaN, a MuJoCo warning, runaway motion); not a
             failure of the robot
   walked    flat ground (no obstacle to climb)
@@ -368,8 +369,8 @@ def _format(s: dict) -> str:
     outcome = {
         "success": f"success at {s['time_to_success_s']:.2f} s (head past the far edge)"
         if s["time_to_success_s"] is not None else "success",
-        "stuck": "stuck (the centre advanced < 1 cm over the last gait cycle)",
-        "timeout": "timeout (no success, still moving at the end)",
+        "stuck": f"stuck ({s['reason']})",
+        "timeout": f"timeout ({s['reason']})",
         "detour": f"detour ({s['reason']}): walked around, not over",
         "diverged": f"diverged ({s['reason'] or 'simulation broke down'}): not a result",
         "walked": "walked (flat ground)",

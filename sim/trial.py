@@ -11,9 +11,11 @@ centre line). Outcomes:
 * ``"detour"``: the head passed the far edge beside the obstacle: the robot turned and
   walked around it (the trial ends there; a failure to climb, with the reason saying
   where the head passed);
-* ``"stuck"``: no success, and the robot's centre advanced less than 1 cm over the last
-  gait cycle;
-* ``"timeout"``: no success but still moving at the end;
+* ``"stuck"``: no success, and the robot's centre advanced less than 1 cm per gait cycle
+  over the last :data:`STUCK_CYCLES` cycles (cycle means, so that the body's sway in
+  place does not count as progress), the reason saying how far and where the head is;
+* ``"timeout"``: no success but still advancing at the end (the reason says how far from
+  the far edge);
 * ``"diverged"``: the simulation broke down (a NaN, a MuJoCo warning, or runaway motion:
   the robot's own root, not an obstacle piece, faster than 5 m/s or spinning faster than
   60 rad/s), kept apart from real failures;
@@ -51,14 +53,21 @@ from ._kernels import record_tick
 from .summit import Summit
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller",
-           "CONTROLLERS", "OUTCOME_RULES", "versions"]
+           "CONTROLLERS", "OUTCOME_RULES", "STUCK_CYCLES", "STUCK_ADVANCE", "net_advance", "versions"]
 
-OUTCOME_RULES = 2
+OUTCOME_RULES = 3
 """Revision of what a trial's outcome and metrics mean. It is part of every trial's
 versions (:func:`versions`), and so of every sweep key: a stored result is never reused
 under rules it was not judged by. 1: any head past the far edge was a success; 2 (from
 2026-12-18): a head past it beside the obstacle is a ``detour``, and trials on a loose
-heap record the summit."""
+heap record the summit; 3 (from 2026-12-22): ``stuck`` is judged on the net advance over
+the last :data:`STUCK_CYCLES` cycles, not on the centre's range over the last one (the
+body's sway alone spans more than 1 cm, so a robot pinned at a face read ``timeout``)."""
+
+STUCK_CYCLES = 3
+"""Gait cycles over which a trial without success must have advanced to be a ``timeout``."""
+STUCK_ADVANCE = 0.01
+"""Net advance per gait cycle below which such a trial is ``stuck``, m."""
 
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
@@ -294,27 +303,53 @@ class TrialWorld:
         return TimeSeries(self.times.copy(), self.heads.copy(), self.centres.copy())
 
     def final_outcome(self) -> str:
-        """The outcome: success, detour or diverged if the trial ended early; else walked
-        (flat ground), stuck (the centre moved under 1 cm in the last gait cycle) or timeout."""
+        """The outcome (see :meth:`ending`)."""
+        return self.ending()[0]
+
+    def ending(self) -> tuple[str, str]:
+        """The outcome and its reason: success, detour or diverged if the trial ended
+        early; else walked (flat ground), stuck (under :data:`STUCK_ADVANCE` per cycle over
+        the last :data:`STUCK_CYCLES` cycles, :func:`net_advance`) or timeout."""
         if self.outcome is not None:
-            return self.outcome
+            return self.outcome, self.reason
         if self.config.obstacle is None:
-            return "walked"
+            return "walked", ""
         if self._n == 0:
-            return "stuck"
-        series = self.series()
-        last_cycle = series.time >= series.time[-1] - self.config.gait.period
-        progress = series.centre[last_cycle, 0].max() - series.centre[last_cycle, 0].min()
-        return "stuck" if progress < 0.01 else "timeout"
+            return "stuck", "the trial ran no control tick"
+        advance, cycles = net_advance(self.times, self.centres[:, 0], self.config.gait.period)
+        head_x = float(self.heads[-1, 0])
+        where = f"the head at x = {head_x:.2f} m, {self.far_x - head_x:.2f} m short of the far edge"
+        moved = f"the centre advanced {100 * advance:.1f} cm over the last {cycles:.3g} gait cycles"
+        if advance < STUCK_ADVANCE * cycles:
+            return "stuck", f"{moved}; {where}"
+        return "timeout", f"still advancing: {moved}; {where}"
 
     def result(self, log) -> TrialResult:
         """The :class:`TrialResult`, with the controller's decision ``log``."""
-        return TrialResult(config=self.config, outcome=self.final_outcome(),
+        outcome, reason = self.ending()
+        return TrialResult(config=self.config, outcome=outcome,
                            time_to_success=self.time_to_success, series=self.series(), log=log,
-                           far_x=self.far_x, top_height=self.top_height, reason=self.reason,
+                           far_x=self.far_x, top_height=self.top_height, reason=reason,
                            versions=versions(),
                            half_width=self.half_width, summit_time=self.summit_time,
                            summit_height=None if self.summit is None else self.summit.height)
+
+
+def net_advance(time, x, period: float, cycles: float = STUCK_CYCLES) -> tuple[float, float]:
+    """How far ``x`` (m, sampled at ``time``, s) advanced over the last ``cycles`` gait
+    cycles of ``period`` s, and over how many cycles that is (fewer if the trial is
+    shorter): the mean over the last cycle minus the mean over the cycle ``cycles``
+    earlier, so that motion within a cycle (the body's sway) cancels. A trial of one
+    cycle or less compares its last sample with its first."""
+    time, x = np.asarray(time, float), np.asarray(x, float)
+    span = float(time[-1] - time[0])
+    window = min(float(cycles) * period, span - period)
+    if window <= 0.0:
+        return float(x[-1] - x[0]), span / period
+    end = float(time[-1])
+    last = x[time >= end - period].mean()
+    before = x[(time >= end - period - window) & (time <= end - window)].mean()
+    return float(last - before), window / period
 
 
 def run_trial(config: TrialConfig, observer=None, *, through: bool = False) -> TrialResult:

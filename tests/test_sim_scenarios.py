@@ -81,7 +81,7 @@ def test_feedback_sim_climbs_the_20_cm_box_where_the_papers_values_do_not(capsys
         summary = json.loads(out)
         runs[summary["controller"]] = summary
     assert set(runs) == {"feedback", "feedback-sim"}
-    assert runs["feedback"]["outcome"] == "timeout" and 0.0 < runs["feedback"]["final_head_m"][0] < 0.45
+    assert runs["feedback"]["outcome"] == "stuck" and 0.0 < runs["feedback"]["final_head_m"][0] < 0.45
     assert runs["feedback-sim"]["outcome"] == "success" and runs["feedback-sim"]["scenario"] == "box-20"
 
 
@@ -96,7 +96,7 @@ def test_the_default_swing_lift_puts_the_heads_feet_on_the_bundle(paper):
         config = scenario("cylinders-15").trial(paper, PAPER_GAIT.replace(lift_amplitude=lift), seed=1, randomize=True)
         result = run_trial(dataclasses.replace(config, controller="feedback-sim"))
         outcomes[lift] = (result.outcome, float(result.series.head[-1, 0]))
-    assert outcomes[math.pi / 4][0] == "timeout" and outcomes[math.pi / 4][1] < 0.0
+    assert outcomes[math.pi / 4][0] == "stuck" and outcomes[math.pi / 4][1] < 0.0
     assert outcomes[PAPER_GAIT.lift_amplitude][0] == "success"
 
 
@@ -136,7 +136,7 @@ def test_the_servos_back_emf_climbs_the_tall_bundle(paper):
         result = run_trial(dataclasses.replace(config, controller="feedback-sim"))
         outcomes[speed] = (result.outcome, float(result.series.head[-1, 0]))
     assert outcomes[SimSettings().servo_no_load_speed][0] == "success"
-    assert outcomes[math.inf][0] == "timeout" and outcomes[math.inf][1] < 0.1
+    assert outcomes[math.inf][0] == "stuck" and outcomes[math.inf][1] < 0.1
 
 
 def test_the_antennas_tip_does_not_wedge_under_the_lowest_tube(paper):
@@ -159,6 +159,6 @@ def test_the_antennas_tip_does_not_wedge_under_the_lowest_tube(paper):
         result = run_trial(config, observer=record)
         ends[radius] = (result.outcome, tip[len(tip) // 2:])
     outcome, late = ends[0.006]
-    assert outcome == "timeout"
+    assert outcome == "stuck"
     assert all(0.0 < x < 0.045 and z < 0.012 for x, _, z in late)    # under the tube's front half
     assert ends[SimSettings().antenna_tip_radius][0] == "success"

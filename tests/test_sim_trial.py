@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sim.trial import TrialConfig, make_controller, run_trial
 
@@ -318,3 +322,46 @@ def test_the_contact_force_balance_of_a_steady_walk_closes(paper):
     assert fz == pytest.approx(balance.weight, rel=0.01)
     feet = [p for p in balance.parts if p.part.startswith("foot_") and p.surface == "ground"]
     assert len(feet) == 5 and all(p.fz > 0.5 and 0.0 < p.friction_use <= 1.0 + 1e-6 for p in feet)
+
+
+# ------------------------------------------------------------------ stuck or still advancing
+_PERIOD = 3.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(speed=st.floats(-0.05, 0.2), sway=st.floats(0.0, 0.05), phase=st.floats(0.0, 2 * math.pi),
+       cycles=st.floats(4.0, 20.0))
+def test_net_advance_is_the_drift_whatever_the_sway(speed, sway, phase, cycles):
+    """Law: over the last STUCK_CYCLES cycles the net advance of a drift of ``speed`` m per
+    gait cycle is 3 x speed, whatever sway at the gait's period rides on it."""
+    from sim.trial import STUCK_CYCLES, net_advance
+    t = np.arange(0.0, cycles * _PERIOD + 1e-9, 0.01)
+    x = speed * t / _PERIOD + sway * np.sin(2 * math.pi * t / _PERIOD + phase)
+    advance, over = net_advance(t, x, _PERIOD)
+    assert over == pytest.approx(STUCK_CYCLES)
+    assert advance == pytest.approx(STUCK_CYCLES * speed, abs=1e-3)
+
+
+@settings(max_examples=30, deadline=None)
+@given(duration=st.floats(0.05, 4 * _PERIOD), speed=st.floats(-0.05, 0.2))
+def test_a_trial_too_short_for_the_window_uses_what_it_has(duration, speed):
+    """Law: a trial shorter than STUCK_CYCLES + 1 cycles is judged over all but its last
+    cycle, and one of a cycle or less end to end; either way a steady drift comes out."""
+    from sim.trial import net_advance
+    t = np.linspace(0.0, duration, max(3, int(duration / 0.01)))
+    advance, over = net_advance(t, speed * t / _PERIOD, _PERIOD)
+    cycles = duration / _PERIOD
+    assert over == pytest.approx(cycles if cycles <= 1 else min(cycles - 1, 3))
+    assert advance == pytest.approx(speed * over, abs=1e-3)
+
+
+def test_a_robot_pinned_at_a_face_is_stuck_though_it_sways(paper):
+    """At a 40 cm box the body sways 3.7 cm within each cycle in place: the centre's range
+    over the last cycle (the rule until 2026-12-22) read that as moving, a timeout."""
+    from sim.obstacles import Box
+    result = run_trial(TrialConfig(paper, Box(height=0.4), cycles=6))
+    s = result.series
+    last = s.time >= s.time[-1] - _PERIOD
+    assert s.centre[last, 0].max() - s.centre[last, 0].min() > 0.01      # the sway alone
+    assert result.outcome == "stuck", result.reason
+    assert "short of the far edge" in result.reason
