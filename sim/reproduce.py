@@ -85,12 +85,25 @@ class ScenarioResult:
     """s, over the successful trials."""
     outcomes: dict[str, int]
     keys: list[str] = field(default_factory=list)
+    failed_heads: tuple[float, float] | None = None
+    """Lowest and highest head joint x where the failed trials ended, m (None: no failure)."""
+    far_x: float | None = None
+    """The obstacle's far edge, m (the head must pass it)."""
+
+    def failures_ended(self) -> str:
+        """Where the failed trials' heads ended, against the far edge (markdown cell)."""
+        if self.failed_heads is None:
+            return "n/a"
+        lo, hi = self.failed_heads
+        span = f"{lo:.2f} m" if hi - lo < 0.005 else f"{lo:.2f} to {hi:.2f} m"
+        return span + ("" if self.far_x is None else f" (far edge {self.far_x:.2f} m)")
 
     def as_dict(self) -> dict:
         return {"name": self.name, "description": self.description, "paper": self.paper,
                 "paper_successes": list(self.paper_successes) if self.paper_successes else None,
                 "trials": self.trials, "successes": self.successes, "wilson_95": list(self.interval),
-                "mean_time_to_cross_s": self.mean_time_to_cross, "outcomes": self.outcomes}
+                "mean_time_to_cross_s": self.mean_time_to_cross, "outcomes": self.outcomes,
+                "failed_heads_x_m": list(self.failed_heads) if self.failed_heads else None, "far_x_m": self.far_x}
 
 
 @dataclass
@@ -105,14 +118,14 @@ class ReproductionResult:
     """The controller the feedback scenarios ran with."""
 
     def markdown(self) -> str:
-        lines = ["| scenario | paper | simulation | Wilson 95 % | mean time to cross | outcomes |",
-                 "|---|---|---|---|---|---|"]
+        lines = ["| scenario | paper | simulation | Wilson 95 % | mean time to cross | outcomes | failures: head ended at |",
+                 "|---|---|---|---|---|---|---|"]
         for r in self.scenarios:
             lo, hi = r.interval
             t = "n/a" if r.mean_time_to_cross is None else f"{r.mean_time_to_cross:.1f} s"
             modes = ", ".join(f"{k} {v}" for k, v in sorted(r.outcomes.items(), key=lambda kv: -kv[1]))
             lines.append(f"| {r.name} ({r.description}) | {r.paper} | {r.successes} / {r.trials} | "
-                         f"{100 * lo:.0f}-{100 * hi:.0f} % | {t} | {modes} |")
+                         f"{100 * lo:.0f}-{100 * hi:.0f} % | {t} | {modes} | {r.failures_ended()} |")
         return "\n".join(lines)
 
     def as_dict(self) -> dict:
@@ -155,10 +168,13 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
                 outcomes[mode] = outcomes.get(mode, 0) + 1
             wins = [r for r, mode in zip(rows, modes) if mode == "success"]
             times = [r["time_to_success"] for r in wins if r["time_to_success"] is not None]
+            heads = [r["final_head_x"] for r, mode in zip(rows, modes)
+                     if mode != "success" and r.get("final_head_x") is not None]
+            far = next((r["far_x"] for r in rows if r.get("far_x") is not None), None)
             results.append(ScenarioResult(
                 s.name, s.description, s.paper, s.paper_successes, len(rows), len(wins),
                 tuple(wilson_interval(len(wins), len(rows))), sum(times) / len(times) if times else None,
-                outcomes, [r["key"] for r in rows]))
+                outcomes, [r["key"] for r in rows], (min(heads), max(heads)) if heads else None, far))
         result = ReproductionResult(results, out, time.perf_counter() - start, ran, skipped, feedback=feedback)
         if plots:
             result.files.update(_plots(store, results, out, specs[0].design, specs[0].gait, feedback))

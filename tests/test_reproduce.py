@@ -106,3 +106,19 @@ def test_feedback_sim_replaces_the_controller_of_the_feedback_scenarios_only():
         assert scenario_spec(scenario(name), feedback="feedback-sim")["axes"]["controller"] == [ours]
     with pytest.raises(ValueError, match="feedback must be one of"):
         scenario_spec(scenario("box-20"), feedback="pid")
+
+
+def test_the_table_says_how_the_failures_ended_and_where(tmp_path, capsys):
+    """The paper's open loop without the vertical wave is "stuck after two segments" at a
+    10 cm box: the table counts stuck trials (not timeouts: the body sways in place) and
+    says where their heads ended, short of the far edge."""
+    out = tmp_path / "rep"
+    code, text, err = run(capsys, "reproduce", "--trials", "2", "--scenarios", "open-loop-box-10",
+                          "--out", str(out), "--no-plots", "--json")
+    assert code == 0, err
+    (row,) = json.loads(text)["scenarios"]
+    assert row["outcomes"] == {"stuck": 2}
+    lo, hi = row["failed_heads_x_m"]
+    assert lo <= hi < row["far_x_m"] == pytest.approx(0.45)
+    table = (out / "reproduce.md").read_text()
+    assert "failures: head ended at" in table and "(far edge 0.45 m)" in table
