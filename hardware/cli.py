@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 
 __all__ = ["add_hw_parser"]
-
-_CONTROLLERS = ("feedback", "open-loop", "open-loop-flat")
 
 _DESCRIPTION = """\
 Drive the robot's Dynamixel servos (Protocol 2.0, dynamixel-sdk) and read its sensor
@@ -26,7 +25,10 @@ reply for the configured time holds the pose, then switches the torque off; a se
 hardware error, an overload, SIGINT/SIGTERM or any exception switches the torque off at
 once; the end of the trial switches it off too. --log writes frames.jsonl (climbcap
 replay reads it), decisions.csv, timing.json, trial.json. Exit 0 after a complete
-trial, 2 with one line saying why otherwise (the log is written either way)."""
+trial, 2 with one line saying why otherwise (the log is written either way).
+
+controllers (--controller):
+{controllers}"""
 
 
 def add_hw_parser(subparsers) -> argparse.ArgumentParser:
@@ -45,12 +47,17 @@ def add_hw_parser(subparsers) -> argparse.ArgumentParser:
     c.add_argument("--reboot", action="store_true", help="REBOOT servos that report a hardware error")
     c.set_defaults(func=_cmd_check)
 
+    from controller.cli import CONTROLLERS      # light: numpy, no MuJoCo or Pinocchio
+    described = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:<16}", subsequent_indent=" " * 18)
+                          for name, text in CONTROLLERS.items())
     r = sub.add_parser("run", help="run a controller on the robot for a number of gait cycles",
                        description="Start the servos (ping, models, return delay, operating mode, limits, "
                                    "torque on) and run a controller at a fixed rate.",
-                       epilog=_RUN_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=_RUN_EPILOG.format(controllers=described),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(r)
-    r.add_argument("--controller", choices=_CONTROLLERS, default="feedback", help="controller (default feedback)")
+    r.add_argument("--controller", choices=tuple(CONTROLLERS), default="feedback",
+                   help="controller (default feedback, the paper's; see below)")
     r.add_argument("--cycles", type=_positive, default=14.0, help="gait cycles to run (default 14)")
     r.add_argument("--log", metavar="DIR", help="write the trial log into DIR")
     r.add_argument("--obstacle", metavar="SPEC", help="what the robot climbs, for the log (e.g. box:0.15)")

@@ -172,3 +172,25 @@ def test_hardware_never_imports_pinocchio_or_casadi():
              "print(sorted(m for m in ('mujoco', 'pinocchio', 'casadi') if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stdout + proc.stderr
+
+
+def test_hw_run_offers_every_controller_the_simulator_runs(capsys):
+    """The robot runs the same controllers as the simulator, feedback-sim included."""
+    import argparse
+
+    from controller import CONTROLLER_NAMES
+    from hardware.cli import add_hw_parser
+    parser = argparse.ArgumentParser()
+    add_hw_parser(parser.add_subparsers(dest="command"))
+    for name in CONTROLLER_NAMES:
+        args = parser.parse_args(["hw", "run", "--port", "/dev/null", "--config", "robot.toml", "--controller", name])
+        assert args.controller == name
+    code, out, _ = run(capsys, "hw", "run", "--help")
+    assert all(name in out for name in CONTROLLER_NAMES)
+
+
+def test_feedback_sim_runs_on_the_emulated_robot(emu, capsys, tmp_path):
+    code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--board", emu.board_path,
+                         "--config", str(EXAMPLE_CONFIG), "--controller", "feedback-sim", "--cycles", "0.2")
+    assert code == 0, err
+    assert out.startswith("completed: ran ") and emu.all_torque_off()
