@@ -302,10 +302,6 @@ class TrialWorld:
     def series(self) -> TimeSeries:
         return TimeSeries(self.times.copy(), self.heads.copy(), self.centres.copy())
 
-    def final_outcome(self) -> str:
-        """The outcome (see :meth:`ending`)."""
-        return self.ending()[0]
-
     def ending(self) -> tuple[str, str]:
         """The outcome and its reason: success, detour or diverged if the trial ended
         early; else walked (flat ground), stuck (under :data:`STUCK_ADVANCE` per cycle over
