@@ -69,16 +69,7 @@ controllers (--controller):
 {controllers}
 
 outcomes:
-  success   the head fully passed the far side (the head joint beyond the obstacle's
-            far edge, over the obstacle), with the time it happened; the trial stops there
-  detour    the head passed the far edge beside the obstacle: the robot walked around it,
-            a failure to climb; the trial stops there
-  stuck     no success, and the robot's centre advanced less than 1 cm per gait cycle
-            over the last 3 cycles (cycle means: swaying in place is not progress)
-  timeout   no success, but still advancing at the end
-  diverged  the simulation broke down (NaN, a MuJoCo warning, runaway motion); not a
-            failure of the robot
-  walked    flat ground (no obstacle to climb)
+{outcomes}
 
 On a heap of loose pieces (the pile) the summary also says when the head joint first went
 over the settled heap's top layer ("over the summit"): the paper's pile result is "reached
@@ -94,13 +85,16 @@ def add_sim_parser(subparsers) -> argparse.ArgumentParser:
     controllers = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:13} ",
                                           subsequent_indent=" " * 16, break_on_hyphens=False)
                             for name, text in CONTROLLERS.items())
+    from .outcomes import OUTCOMES
+    outcomes = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:9} ", subsequent_indent=" " * 12)
+                         for name, text in OUTCOMES.items())
     from .scenarios import SCENARIOS
     scenarios = "\n".join(textwrap.fill(f"{sc.description} [{sc.paper}]", 88,
                                          initial_indent=f"  {name:22} ", subsequent_indent=" " * 25)
                            for name, sc in SCENARIOS.items())
     p = subparsers.add_parser(
         "sim", help="simulate one climbing trial (MuJoCo)",
-        description=_DESCRIPTION, epilog=_EPILOG.format(controllers=controllers, scenarios=scenarios),
+        description=_DESCRIPTION, epilog=_EPILOG.format(controllers=controllers, scenarios=scenarios, outcomes=outcomes),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--design", metavar="DESIGN",
                    help="design file (TOML) or built-in preset name; default: the paper's robot "

@@ -12,8 +12,9 @@ centre line). Outcomes:
   walked around it (the trial ends there; a failure to climb, with the reason saying
   where the head passed);
 * ``"stuck"``: no success, and the robot's centre advanced less than 1 cm per gait cycle
-  over the last :data:`STUCK_CYCLES` cycles (cycle means, so that the body's sway in
-  place does not count as progress), the reason saying how far and where the head is;
+  over the last 3 cycles (:func:`sim.outcomes.net_advance`: cycle means, so that the
+  body's sway in place does not count as progress), the reason saying how far and where
+  the head is;
 * ``"timeout"``: no success but still advancing at the end (the reason says how far from
   the far edge);
 * ``"diverged"``: the simulation broke down (a NaN, a MuJoCo warning, or runaway motion:
@@ -50,24 +51,11 @@ from .mjcf import ROBOT_ROOT, SimSettings, compile_model, scene_spec
 from .obstacles import settle
 from .plant import SimPlant
 from ._kernels import record_tick
+from .outcomes import OUTCOME_RULES, STUCK_ADVANCE, STUCK_CYCLES, net_advance
 from .summit import Summit
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller",
            "CONTROLLERS", "OUTCOME_RULES", "STUCK_CYCLES", "STUCK_ADVANCE", "net_advance", "versions"]
-
-OUTCOME_RULES = 3
-"""Revision of what a trial's outcome and metrics mean. It is part of every trial's
-versions (:func:`versions`), and so of every sweep key: a stored result is never reused
-under rules it was not judged by. 1: any head past the far edge was a success; 2 (from
-2026-12-18): a head past it beside the obstacle is a ``detour``, and trials on a loose
-heap record the summit; 3 (from 2026-12-22): ``stuck`` is judged on the net advance over
-the last :data:`STUCK_CYCLES` cycles, not on the centre's range over the last one (the
-body's sway alone spans more than 1 cm, so a robot pinned at a face read ``timeout``)."""
-
-STUCK_CYCLES = 3
-"""Gait cycles over which a trial without success must have advanced to be a ``timeout``."""
-STUCK_ADVANCE = 0.01
-"""Net advance per gait cycle below which such a trial is ``stuck``, m."""
 
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
@@ -329,23 +317,6 @@ class TrialWorld:
                            versions=versions(),
                            half_width=self.half_width, summit_time=self.summit_time,
                            summit_height=None if self.summit is None else self.summit.height)
-
-
-def net_advance(time, x, period: float, cycles: float = STUCK_CYCLES) -> tuple[float, float]:
-    """How far ``x`` (m, sampled at ``time``, s) advanced over the last ``cycles`` gait
-    cycles of ``period`` s, and over how many cycles that is (fewer if the trial is
-    shorter): the mean over the last cycle minus the mean over the cycle ``cycles``
-    earlier, so that motion within a cycle (the body's sway) cancels. A trial of one
-    cycle or less compares its last sample with its first."""
-    time, x = np.asarray(time, float), np.asarray(x, float)
-    span = float(time[-1] - time[0])
-    window = min(float(cycles) * period, span - period)
-    if window <= 0.0:
-        return float(x[-1] - x[0]), span / period
-    end = float(time[-1])
-    last = x[time >= end - period].mean()
-    before = x[(time >= end - period - window) & (time <= end - window)].mean()
-    return float(last - before), window / period
 
 
 def run_trial(config: TrialConfig, observer=None, *, through: bool = False) -> TrialResult:
