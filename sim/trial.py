@@ -11,10 +11,11 @@ centre line). Outcomes:
 * ``"detour"``: the head passed the far edge beside the obstacle: the robot turned and
   walked around it (the trial ends there; a failure to climb, with the reason saying
   where the head passed);
-* ``"stuck"``: no success, and the robot's centre advanced less than 1 cm per gait cycle
-  over the last 3 cycles (:func:`sim.outcomes.net_advance`: cycle means, so that the
-  body's sway in place does not count as progress), the reason saying how far and where
-  the head is;
+* ``"stuck"``: no success, and the robot's centre advanced less than
+  :data:`~sim.outcomes.STUCK_ADVANCE` per gait cycle over the last
+  :data:`~sim.outcomes.STUCK_CYCLES` cycles (:func:`sim.outcomes.net_advance`: cycle
+  means, so that the body's sway in place does not count as progress), the reason saying
+  how far and where the head is;
 * ``"timeout"``: no success but still advancing at the end (the reason says how far from
   the far edge);
 * ``"diverged"``: the simulation broke down (a NaN, a MuJoCo warning, or runaway motion:
@@ -51,11 +52,11 @@ from .mjcf import ROBOT_ROOT, SimSettings, compile_model, scene_spec
 from .obstacles import settle
 from .plant import SimPlant
 from ._kernels import record_tick
-from .outcomes import OUTCOME_RULES, STUCK_ADVANCE, STUCK_CYCLES, net_advance
+from .outcomes import OUTCOME_RULES, STUCK_ADVANCE, net_advance
 from .summit import Summit
 
 __all__ = ["TrialConfig", "TrialResult", "TimeSeries", "TrialWorld", "run_trial", "control_ticks", "make_controller",
-           "CONTROLLERS", "OUTCOME_RULES", "STUCK_CYCLES", "STUCK_ADVANCE", "net_advance", "versions"]
+           "CONTROLLERS", "OUTCOME_RULES", "versions"]
 
 START_GAP = 0.05
 """Antenna tip to obstacle at the start, m (the paper: 5 cm)."""
@@ -293,7 +294,7 @@ class TrialWorld:
     def ending(self) -> tuple[str, str]:
         """The outcome and its reason: success, detour or diverged if the trial ended
         early; else walked (flat ground), stuck (under :data:`STUCK_ADVANCE` per cycle over
-        the last :data:`STUCK_CYCLES` cycles, :func:`net_advance`) or timeout."""
+        the last :data:`~sim.outcomes.STUCK_CYCLES` cycles, :func:`net_advance`) or timeout."""
         if self.outcome is not None:
             return self.outcome, self.reason
         if self.config.obstacle is None:

@@ -334,7 +334,7 @@ _PERIOD = 3.0
 def test_net_advance_is_the_drift_whatever_the_sway(speed, sway, phase, cycles):
     """Law: over the last STUCK_CYCLES cycles the net advance of a drift of ``speed`` m per
     gait cycle is 3 x speed, whatever sway at the gait's period rides on it."""
-    from sim.trial import STUCK_CYCLES, net_advance
+    from sim.outcomes import STUCK_CYCLES, net_advance
     t = np.arange(0.0, cycles * _PERIOD + 1e-9, 0.01)
     x = speed * t / _PERIOD + sway * np.sin(2 * math.pi * t / _PERIOD + phase)
     advance, over = net_advance(t, x, _PERIOD)
@@ -347,7 +347,7 @@ def test_net_advance_is_the_drift_whatever_the_sway(speed, sway, phase, cycles):
 def test_a_trial_too_short_for_the_window_uses_what_it_has(duration, speed):
     """Law: a trial shorter than STUCK_CYCLES + 1 cycles is judged over all but its last
     cycle, and one of a cycle or less end to end; either way a steady drift comes out."""
-    from sim.trial import net_advance
+    from sim.outcomes import net_advance
     t = np.linspace(0.0, duration, max(3, int(duration / 0.01)))
     advance, over = net_advance(t, speed * t / _PERIOD, _PERIOD)
     cycles = duration / _PERIOD

@@ -5,7 +5,7 @@ The configuration (see :mod:`sim.sweep.spec`) holds the design as a dict
 (``dataclasses.asdict``), the gait, the obstacle spec string (None: flat ground), the
 controller, seed, cycles, start offsets, control rate and the MuJoCo settings
 (``dataclasses.asdict(SimSettings)``). The versions are climbcap's ``__version__``,
-``mujoco.__version__`` and the trial's outcome rules (:data:`sim.trial.OUTCOME_RULES`):
+``mujoco.__version__`` and the trial's outcome rules (:data:`sim.outcomes.OUTCOME_RULES`):
 simulation is bit-reproducible only within one MuJoCo version, and a result is judged by
 the rules of its day, so a new version or a new rule is a new trial.
 
