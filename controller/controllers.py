@@ -37,9 +37,19 @@ from .plant import JointLayout, JointTargets, SensorFrame
 from .sensing import DutyFactorTracker, SensingConfig, antenna_hit
 
 __all__ = ["OpenLoopController", "FeedbackController", "FeedbackConfig", "CONTROLLER_NAMES",
-           "SIM_RAISE_GAIN", "make_controller", "sim_feedback_config"]
+           "CONTROLLER_REVISION", "SIM_RAISE_GAIN", "make_controller", "sim_feedback_config", "walked_gait"]
 
 _NAN = float("nan")
+
+
+def _without_waves(gait: GaitParameters, *, vertical: bool = True, body_wave: bool = True) -> GaitParameters:
+    """``gait`` with its vertical wave (A_v) and/or its horizontal body wave (Theta_body)
+    set to 0 where ``vertical`` / ``body_wave`` is False."""
+    if not vertical:
+        gait = gait.replace(vertical_amplitude=0.0)
+    if not body_wave:
+        gait = gait.replace(body_amplitude=0.0)
+    return gait
 
 
 class _TemplateController:
@@ -76,7 +86,7 @@ class OpenLoopController(_TemplateController):
 
     def __init__(self, design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, vertical: bool = True,
                  antenna_amplitude: float = ANTENNA_AMPLITUDE, antenna_frequency: float = ANTENNA_FREQUENCY):
-        super().__init__(design, gait if vertical else gait.replace(vertical_amplitude=0.0))
+        super().__init__(design, _without_waves(gait, vertical=vertical))
         self.antenna_amplitude = antenna_amplitude
         self.antenna_frequency = antenna_frequency
 
@@ -125,6 +135,9 @@ class FeedbackConfig:
     drag phase follows the raise-up), so segments that read as floating before the robot
     has met an obstacle (on the lip and curved floor of a pipe) are not served. False
     (the paper's equations): it acts from the first decision."""
+    body_wave: bool = True
+    """False: the body's horizontal wave is off (Theta_body = 0); the legs' and the
+    vertical waves stay as the gait gives them. True (the paper): the gait's Theta_body."""
 
 
 class FeedbackController(_TemplateController):
@@ -132,7 +145,7 @@ class FeedbackController(_TemplateController):
 
     def __init__(self, design: RobotDesign, gait: GaitParameters = PAPER_GAIT,
                  config: FeedbackConfig = FeedbackConfig()):
-        super().__init__(design, gait)
+        super().__init__(design, _without_waves(gait, body_wave=config.body_wave))
         self.config = config
         self.head = config.head or HeadController.for_design(design)
         self.pitch_down = config.pitch_down or PitchDownController.for_design(design)
@@ -225,27 +238,44 @@ the gait's swing lift became pi/3 (docs/sim_model.md, "The antenna's tip")."""
 
 SIM_FEEDBACK_CHOICES = (f"K_p1 = {SIM_RAISE_GAIN:g} deg/cm (the paper: 2), the pitch-down serving the "
                         "rearmost floating segment that hangs from a standing one, the head law keeping "
-                        "the head joint while it raises the head, and the pitch-down waiting for the "
-                        "head law's first raise")
-"""``feedback-sim``'s four choices in words (:func:`sim_feedback_config`), for the CLIs' help
+                        "the head joint while it raises the head, the pitch-down waiting for the "
+                        "head law's first raise, and no horizontal body wave (Theta_body = 0; the paper: "
+                        "pi/18)")
+"""``feedback-sim``'s five choices in words (:func:`sim_feedback_config`), for the CLIs' help
 and the reproduction's report."""
 
 
 def sim_feedback_config(design: RobotDesign) -> FeedbackConfig:
-    """The ``feedback-sim`` controller's configuration: the paper's controller with the four
+    """The ``feedback-sim`` controller's configuration: the paper's controller with the five
     choices the simulated robot needs (docs/sim_model.md): on the 17.5 and 20 cm boxes, the
     raise gain K_p1 = :data:`SIM_RAISE_GAIN` instead of 2, the pitch-down's
     ``"rearmost-supported"`` selection instead of the smallest floating index, and the head
     law keeping the head joint while it raises the head (``raise_priority``); in the pipe,
-    the pitch-down waiting for the first raise (``pitch_after_raise``). Every other value
-    is the paper's."""
+    the pitch-down waiting for the first raise (``pitch_after_raise``); on the two
+    obstacles and in the pipe, no horizontal body wave (``body_wave``: the wave turns a
+    robot that stands on a few segments, and under the vertical wave it buys no speed).
+    Every other value is the paper's."""
     return FeedbackConfig(head=HeadController.for_design(design, k_raise=SIM_RAISE_GAIN),
                           pitch_down=PitchDownController.for_design(design, selection="rearmost-supported"),
-                          raise_priority=True, pitch_after_raise=True)
+                          raise_priority=True, pitch_after_raise=True, body_wave=False)
 
 
 CONTROLLER_NAMES = ("feedback", "open-loop", "open-loop-flat", "feedback-sim")
 """Names accepted by :func:`make_controller` (and the CLI's ``--controller``)."""
+
+CONTROLLER_REVISION = 2
+"""Revision of what the named controllers do (part of every trial's versions, so of every
+sweep key: a stored result is never reused after a named controller changed). 1: until
+2026-12-22; 2: ``feedback-sim`` walks without the horizontal body wave."""
+
+
+def walked_gait(name: str, gait: GaitParameters = PAPER_GAIT) -> GaitParameters:
+    """The gait the controller ``name`` walks when given ``gait`` (its templates'; the bounds
+    of its trials are this gait's): ``open-loop-flat`` without the vertical wave,
+    ``feedback-sim`` without the horizontal body wave, the others ``gait`` itself."""
+    if name not in CONTROLLER_NAMES:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLER_NAMES)}, got {name!r}")
+    return _without_waves(gait, vertical=name != "open-loop-flat", body_wave=name != "feedback-sim")
 
 
 def make_controller(name: str, design: RobotDesign, gait: GaitParameters = PAPER_GAIT):

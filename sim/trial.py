@@ -46,7 +46,7 @@ import numpy as np
 from climbcap.design import RobotDesign
 from climbcap.gait import PAPER_GAIT, GaitParameters
 from controller import CONTROLLER_NAMES as CONTROLLERS
-from controller import make_controller
+from controller import CONTROLLER_REVISION, make_controller
 
 from .mjcf import ROBOT_ROOT, SimSettings, compile_model, scene_spec
 from .obstacles import settle
@@ -161,9 +161,11 @@ class TrialResult:
 
 def versions() -> dict:
     """What a trial's result depends on besides its configuration: climbcap's and MuJoCo's
-    versions and the outcome rules' revision (:data:`OUTCOME_RULES`)."""
+    versions, the outcome rules' revision (:data:`OUTCOME_RULES`) and the named controllers'
+    (:data:`controller.CONTROLLER_REVISION`)."""
     from climbcap import __version__
-    return {"climbcap": __version__, "mujoco": mujoco.__version__, "trial_rules": OUTCOME_RULES}
+    return {"climbcap": __version__, "mujoco": mujoco.__version__, "trial_rules": OUTCOME_RULES,
+            "controllers": CONTROLLER_REVISION}
 
 
 def control_ticks(config: TrialConfig, timestep: float) -> tuple[int, int]:

@@ -416,16 +416,49 @@ def test_template_targets_are_the_template_then_the_overrides_then_the_limits(pa
 # The controllers by name.
 # ---------------------------------------------------------------------------------------
 
-def test_feedback_sim_is_the_papers_controller_with_four_choices_changed(paper):
+def test_feedback_sim_is_the_papers_controller_with_five_choices_changed(paper):
     from controller import SIM_RAISE_GAIN, make_controller
     ours, theirs = make_controller("feedback-sim", paper), make_controller("feedback", paper)
     assert ours.head.k_raise == SIM_RAISE_GAIN == 2.5 and theirs.head.k_raise == 2.0
     assert ours.pitch_down.selection == "rearmost-supported" and theirs.pitch_down.selection == "smallest"
     assert ours.config.raise_priority and not theirs.config.raise_priority
     assert ours.config.pitch_after_raise and not theirs.config.pitch_after_raise
+    assert not ours.config.body_wave and theirs.config.body_wave
+    assert ours.gait == PAPER_GAIT.replace(body_amplitude=0.0) and theirs.gait == PAPER_GAIT
     assert ours.head.a == theirs.head.a == paper.head_joint_height
     assert dataclasses.replace(ours.head, k_raise=2.0) == theirs.head
     assert dataclasses.replace(ours.pitch_down, selection="smallest") == theirs.pitch_down
     assert ours.config.sensing == theirs.config.sensing
     assert ours.config.decision_interval == theirs.config.decision_interval
     assert ours.config.antenna_window == theirs.config.antenna_window
+
+
+@settings(max_examples=40, deadline=None)
+@given(phase=st.floats(0.0, 40.0), body=st.floats(0.05, 0.5), vertical=st.floats(0.05, 0.6))
+def test_without_the_body_wave_the_yaw_joints_stay_straight_and_nothing_else_changes(paper, phase, body, vertical):
+    """FeedbackConfig(body_wave=False) zeroes every body yaw target at every phase, and
+    every other target is the paper's controller's for the same frames."""
+    gait = PAPER_GAIT.replace(body_amplitude=body, vertical_amplitude=vertical)
+    layout = JointLayout.from_design(paper)
+    frame = SensorFrame.checked(layout, 1.0, phase, np.zeros(len(layout)), [0, 0], [0] * (2 * paper.n_segments))
+    straight = FeedbackController(paper, gait, FeedbackConfig(body_wave=False)).update(frame).positions
+    paper_s = FeedbackController(paper, gait).update(frame).positions
+    yaw = [layout.index(f"body_yaw_{k}") for k in range(1, paper.n_segments)]
+    assert np.all(straight[yaw] == 0.0) and np.any(paper_s[yaw] != 0.0)
+    rest = np.setdiff1d(np.arange(straight.size), yaw)
+    np.testing.assert_array_equal(straight[rest], paper_s[rest])
+
+
+@pytest.mark.parametrize("name", ["feedback", "feedback-sim", "open-loop", "open-loop-flat"])
+def test_walked_gait_is_the_gait_each_named_controller_drives(paper, name):
+    from controller import CONTROLLER_NAMES, make_controller, walked_gait
+    assert name in CONTROLLER_NAMES
+    gait = PAPER_GAIT.replace(body_amplitude=0.2, vertical_amplitude=0.5)
+    assert make_controller(name, paper, gait).gait == walked_gait(name, gait)
+    assert (walked_gait(name, gait) == gait) == (name in ("feedback", "open-loop"))
+
+
+def test_walked_gait_names_an_unknown_controller():
+    from controller import walked_gait
+    with pytest.raises(ValueError, match="controller must be one of .*got 'feedbak'"):
+        walked_gait("feedbak")

@@ -86,15 +86,16 @@ def test_feedback_sim_climbs_the_20_cm_box_where_the_papers_values_do_not(capsys
 
 
 def test_the_default_swing_lift_puts_the_heads_feet_on_the_bundle(paper):
-    """Seed 1 of the 16.8 cm cylinders with feedback-sim: with the old swing lift of pi/4
-    the head's feet hang on the upper tube's front and the robot stalls before the
-    bundle; with the default pi/3 they step onto it and the robot climbs it
-    (docs/sim_model.md, "The swing lift"). Two real 10-cycle trials (about 2 s)."""
+    """Seed 1 of the 16.8 cm cylinders with the paper's controller: with the old swing
+    lift of pi/4 the head's feet hang on the upper tube's front and the robot stalls before
+    the bundle; with the default pi/3 they step onto it and the robot climbs it
+    (docs/sim_model.md, "The swing lift"; seeds 0-9 stall in 8 with pi/4 and climb in 7
+    with pi/3). Two real 10-cycle trials (about 2 s)."""
     assert PAPER_GAIT.lift_amplitude == pytest.approx(math.pi / 3)
     outcomes = {}
     for lift in (math.pi / 4, PAPER_GAIT.lift_amplitude):
         config = scenario("cylinders-15").trial(paper, PAPER_GAIT.replace(lift_amplitude=lift), seed=1, randomize=True)
-        result = run_trial(dataclasses.replace(config, controller="feedback-sim"))
+        result = run_trial(config)
         outcomes[lift] = (result.outcome, float(result.series.head[-1, 0]))
     assert outcomes[math.pi / 4][0] == "stuck" and outcomes[math.pi / 4][1] < 0.0
     assert outcomes[PAPER_GAIT.lift_amplitude][0] == "success"

@@ -147,6 +147,30 @@ def test_report_numbers_from_known_counts(known_db, paper):
     assert "degenerate logistic fit" in md and "predicted H_max (climbcap.bounds.analyze): 24.84 cm" in md
 
 
+def test_the_predicted_bound_is_for_the_gait_the_controller_walks(tmp_path, paper):
+    """feedback-sim walks the paper's gait without the horizontal wave, so its trials are
+    held to that gait's H_max (23.9 cm), the paper's controller's to the full gait's (24.8)."""
+    from climbcap.bounds import analyze
+    from climbcap.gait import PAPER_GAIT
+    spec = spec_from_dict({"name": "walked", "scenario": "box",
+                           "axes": {"height": [0.10], "controller": ["feedback", "feedback-sim"],
+                                    "seed": "range(2)", "cycles": 0.3}})
+    plan = spec.plan()
+    db = tmp_path / "walked.db"
+    with ResultStore(db) as store:
+        run = store.begin_run(name=spec.name, spec=spec.as_dict(), engine="test", planned=len(plan), skipped=0,
+                              versions=plan.versions)
+        for t in plan:
+            rec = {"key": t.key, "outcome": "success", "reason": "", "wall_time": 0.1, "series": None,
+                   "versions": plan.versions, "metrics": {"max_head_height": 0.1, "ticks": 10}}
+            store.record(rec, grid=t.grid, draws=t.draws, config=t.config, run=run)
+    groups = {g.axes["controller"]: g.predicted["H_max"] for g in build_report(db).groups}
+    straight = analyze(paper, PAPER_GAIT.replace(body_amplitude=0.0)).bounds.H_max
+    assert groups["feedback"] == pytest.approx(analyze(paper).bounds.H_max, abs=1e-12)
+    assert groups["feedback-sim"] == pytest.approx(straight, abs=1e-12)
+    assert groups["feedback-sim"] < groups["feedback"] - 0.005
+
+
 def test_report_files_json_and_grouping(known_db, tmp_path):
     rep = build_report(known_db, by=[])
     assert len(rep.groups) == 1 and rep.groups[0].title == "all trials"

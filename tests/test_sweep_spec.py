@@ -255,9 +255,11 @@ def test_every_leaf_of_the_configuration_and_versions_changes_the_key():
     doc = {"config": t.config, "versions": plan.versions}
     leaves = list(_leaves(doc))
     assert len(leaves) > 60                         # design, gait, obstacle, settings, trial fields
+    from controller import CONTROLLER_REVISION
     from sim.trial import OUTCOME_RULES
     assert plan.versions["trial_rules"] == OUTCOME_RULES       # new outcome rules: new trials
-    assert ("versions", "trial_rules") in {tuple(path) for path, _ in leaves}
+    assert plan.versions["controllers"] == CONTROLLER_REVISION   # a named controller changed: new trials
+    assert {("versions", "trial_rules"), ("versions", "controllers")} <= {tuple(path) for path, _ in leaves}
     assert {path[1] for path, _ in leaves if path[0] == "config"} >= {"design", "gait", "obstacle", "settings",
                                                           "controller", "seed", "cycles", "start_offset",
                                                           "yaw", "control_rate"}

@@ -5,9 +5,11 @@ The configuration (see :mod:`sim.sweep.spec`) holds the design as a dict
 (``dataclasses.asdict``), the gait, the obstacle spec string (None: flat ground), the
 controller, seed, cycles, start offsets, control rate and the MuJoCo settings
 (``dataclasses.asdict(SimSettings)``). The versions are climbcap's ``__version__``,
-``mujoco.__version__`` and the trial's outcome rules (:data:`sim.outcomes.OUTCOME_RULES`):
-simulation is bit-reproducible only within one MuJoCo version, and a result is judged by
-the rules of its day, so a new version or a new rule is a new trial.
+``mujoco.__version__``, the trial's outcome rules (:data:`sim.outcomes.OUTCOME_RULES`)
+and the named controllers' revision (:data:`controller.CONTROLLER_REVISION`): simulation
+is bit-reproducible only within one MuJoCo version, a result is judged by the rules of
+its day, and a controller name means what it did then, so a new version, rule or
+controller revision is a new trial.
 
 Canonical JSON: keys sorted, no whitespace, ASCII, tuples as lists, floats written by
 ``repr`` (exact round trip), ``-0.0`` as ``0.0``; NaN and infinities are refused.

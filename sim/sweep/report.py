@@ -10,8 +10,8 @@ design path, ...; ``by=`` picks the axes; trials are pooled over the rest). For 
 * the simulated limit, the highest height with at least 50 % success, and a logistic
   fit's H50 (:func:`sim.sweep.stats.fit_logistic`, which says when it is degenerate);
 * the predicted H_max of :func:`climbcap.bounds.analyze` for the group's design and
-  gait (several designs, e.g. mu drawn per trial: their range, and the share of trial
-  designs with H_max >= h);
+  the gait its controller walks (:func:`controller.walked_gait`; several designs, e.g.
+  mu drawn per trial: their range, and the share of trial designs with H_max >= h);
 * the probabilistic bound P(climb h) = P(H_max >= h) (:mod:`sim.sweep.probabilistic`)
   when distributions are given: ``bound=`` here, the spec's ``[bound]`` table, or else
   the sweep's own design axes drawn from distributions.
@@ -26,7 +26,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -285,28 +285,43 @@ def _height_rows(rows: list[dict]) -> list[tuple[float, tuple | None, list[dict]
     return out
 
 
+def _walked_gait(config: dict):
+    """The gait a trial's controller walks (:func:`controller.walked_gait`: some walk the
+    configured gait without a wave), which its predicted bound is for."""
+    from climbcap.gait import GaitParameters
+    from controller import walked_gait
+    return walked_gait(config.get("controller", "feedback"), GaitParameters(**config["gait"]))
+
+
+def _bound_key(config: dict, **extra) -> str:
+    """What a trial's predicted bound depends on: its design and the gait it walks."""
+    from .keys import canonical_json
+    try:
+        gait = asdict(_walked_gait(config))
+    except (ClimbcapError, TypeError, ValueError):
+        gait = config["gait"]                    # not a gait: the prediction records it as invalid
+    return canonical_json({"design": config["design"], "gait": gait, **extra})
+
+
 class _Predictor:
-    """climbcap.bounds.analyze per distinct (design, gait), cached."""
+    """climbcap.bounds.analyze per distinct (design, walked gait), cached."""
 
     def __init__(self):
         self.cache = {}
         self.bounds = {}
-        """Monte Carlo bounds by (nominal design, gait, distributions, draws, seed)."""
+        """Monte Carlo bounds by (nominal design, walked gait, distributions, draws, seed)."""
 
     def __call__(self, config: dict):
-        from .keys import canonical_json
-        key = canonical_json({"design": config["design"], "gait": config["gait"]})
+        key = _bound_key(config)
         if key not in self.cache:
             from climbcap.design_io import design_from_dict
-            from climbcap.errors import ClimbcapError as _Err
-            from climbcap.gait import GaitParameters
 
             from .probabilistic import predicted_bound
             try:
                 design = design_from_dict(config["design"])
-                gait = GaitParameters(**config["gait"])
+                gait = _walked_gait(config)
                 self.cache[key] = (design, gait, predicted_bound(design, gait))
-            except (_Err, TypeError, ValueError):
+            except (ClimbcapError, TypeError, ValueError):
                 self.cache[key] = None
         return self.cache[key]
 
@@ -411,9 +426,8 @@ def build_report(db, *, by: list[str] | None = None, bound: dict | None = None, 
 
 def _fill_prediction(g: GroupReport, rows: list[dict], predict: _Predictor) -> None:
     results, invalid = {}, 0
-    from .keys import canonical_json
     for r in rows:
-        k = canonical_json({"design": r["config"]["design"], "gait": r["config"]["gait"]})
+        k = _bound_key(r["config"])
         if k in results:
             continue
         p = predict(r["config"])
@@ -444,8 +458,7 @@ def _fill_prediction(g: GroupReport, rows: list[dict], predict: _Predictor) -> N
 
 def _fill_bound(g: GroupReport, rows: list[dict], predict: _Predictor, bound_spec) -> None:
     """The Monte Carlo bound from the group's nominal design (its first valid trial's);
-    groups with the same design and gait (say, one per controller) share one run."""
-    from .keys import canonical_json
+    groups with the same design and walked gait (say, one per controller) share one run."""
     from .probabilistic import bound_distribution
     dists, samples, seed = bound_spec
     nominal = next((r["config"] for r in sorted(rows, key=lambda r: r["key"])
@@ -453,8 +466,7 @@ def _fill_bound(g: GroupReport, rows: list[dict], predict: _Predictor, bound_spe
     if nominal is None:
         return
     design, gait, _ = predict(nominal)
-    key = canonical_json({"design": nominal["design"], "gait": nominal["gait"], "samples": samples,
-                          "seed": seed, "dists": {k: str(v) for k, v in dists.items()}})
+    key = _bound_key(nominal, samples=samples, seed=seed, dists={k: str(v) for k, v in dists.items()})
     cache = predict.bounds
     if key not in cache:
         try:
