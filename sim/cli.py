@@ -26,8 +26,8 @@ CONTROLLERS = {
                 "ignores --vertical-wave",
     "open-loop": "the wave templates only: without --vertical-wave A_v = 0 (runs "
                  "open-loop-flat), with it the vertical wave (runs open-loop)",
-    "feedback-sim": "the feedback controller with the four choices the simulated robot needs "
-                    f"on the 20 cm box and in the pipe: {SIM_FEEDBACK_CHOICES} (docs/sim_model.md); "
+    "feedback-sim": "the feedback controller with the choices the simulated robot needs on the "
+                    f"20 cm box, the two obstacles and in the pipe: {SIM_FEEDBACK_CHOICES} (docs/sim_model.md); "
                     "with --scenario it replaces a feedback scenario's controller",
 }
 

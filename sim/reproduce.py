@@ -40,7 +40,7 @@ _YAW = math.radians(3.0)
 
 FEEDBACK_CONTROLLERS = ("feedback", "feedback-sim")
 """Controllers a reproduction can run its feedback scenarios with: the paper's, or the one
-with the simulator's four choices (:func:`controller.sim_feedback_config`)."""
+with the simulator's choices (:func:`controller.sim_feedback_config`)."""
 
 
 def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float = 0.5,
@@ -183,7 +183,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     from controller import SIM_FEEDBACK_CHOICES
     note = "" if feedback == "feedback" else (
         f"The feedback scenarios ran with controller `{feedback}`: the paper's controller with the "
-        f"simulator's four choices, {SIM_FEEDBACK_CHOICES} (docs/sim_model.md).\n\n")
+        f"simulator's choices: {SIM_FEEDBACK_CHOICES} (docs/sim_model.md).\n\n")
     result.files["markdown"].write_text("# Reproduction: paper vs simulation\n\n" + note + result.markdown() + "\n")
     result.files["json"].write_text(json.dumps(result.as_dict(), indent=2) + "\n")
     return result
