@@ -9,7 +9,8 @@ Two measurements (docs/sim_model.md, "The horizontal body wave"):
    the same start offsets, headings, frictions and obstacle layouts) of the named
    scenarios, run with ``feedback-sim`` as it is (no body wave) and with the paper's wave
    put back (``FeedbackConfig.body_wave=True``, every other choice the same): successes,
-   the other outcomes, and the successes' median time to cross.
+   the other outcomes (as the reproduction reads them: on the pile, an exit whose head
+   never went over the summit is not a success), and the successes' median time to cross.
 
     python benchmarks/body_wave.py [--trials 40] [--workers 2]
         [--scenarios two-obstacles,pipe] [--no-flat]
@@ -68,9 +69,14 @@ def run_with_wave(config: TrialConfig, body_wave: bool):
 
 
 def _trial(args):
+    """(scenario, body wave, the outcome as the reproduction reads it, time to cross)."""
+    from sim.reproduce import paper_outcome
+    from sim.scenarios import scenario
     name, config, body_wave = args
-    result = run_with_wave(config, body_wave)
-    return name, body_wave, result.outcome, result.time_to_success
+    r = run_with_wave(config, body_wave)
+    outcome = paper_outcome(scenario(name), {"outcome": r.outcome, "summit_time": r.summit_time,
+                                             "summit_height": r.summit_height})
+    return name, body_wave, outcome, r.time_to_success
 
 
 def _flat(args):

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["DEFAULT_SCENARIOS", "FEEDBACK_CONTROLLERS", "ScenarioResult", "ReproductionResult", "reproduce",
-           "reproduction_specs", "scenario_spec"]
+           "paper_outcome", "reproduction_specs", "scenario_spec"]
 
 DEFAULT_SCENARIOS = ("box-15", "box-20", "cylinders-15", "cylinders-25", "two-obstacles", "pile", "pipe",
                      "open-loop-box-15-14", "open-loop-box-20-14")
@@ -162,7 +162,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
         for s, plan in zip(chosen, plans):
             rows = [store.row(k) for k in plan.keys]
             rows = [r for r in rows if r is not None]
-            modes = [_mode(s, r) for r in rows]
+            modes = [paper_outcome(s, r) for r in rows]
             outcomes: dict[str, int] = {}
             for mode in modes:
                 outcomes[mode] = outcomes.get(mode, 0) + 1
@@ -189,8 +189,10 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     return result
 
 
-def _mode(scenario, row: dict) -> str:
-    """A trial's outcome as the scenario's paper result reads it."""
+def paper_outcome(scenario, row: dict) -> str:
+    """A trial's outcome as the scenario's paper result reads it: ``row``'s ``outcome``,
+    except that on a heap (``scenario.needs_summit``) an exit whose head never went over
+    the summit (``summit_time`` None) is ``"exit, not over the summit"``."""
     if row["outcome"] == "success" and scenario.needs_summit:
         if row.get("summit_height") is None:      # recorded before the summit was
             return "exit, summit not recorded"

@@ -47,17 +47,17 @@ def test_bad_input_is_one_line(tmp_path, capsys, argv, needle):
 def test_a_pile_exit_that_never_went_over_the_summit_is_not_the_papers_success():
     """The paper's pile result is "reached the peak and exited": the table counts an exit
     as a success only where the head also went over the settled summit."""
-    from sim.reproduce import _mode
+    from sim.reproduce import paper_outcome
     from sim.scenarios import scenario
     pile, box = scenario("pile"), scenario("box-15")
     assert pile.needs_summit and not box.needs_summit
     heap = {"summit_height": 0.18}
-    assert _mode(pile, {"outcome": "success", "summit_time": 41.8, **heap}) == "success"
-    assert _mode(pile, {"outcome": "success", "summit_time": None, **heap}) == "exit, not over the summit"
-    assert _mode(pile, {"outcome": "timeout", "summit_time": 12.0, **heap}) == "timeout"
-    assert _mode(pile, {"outcome": "success", "summit_time": None, "summit_height": None}) == \
+    assert paper_outcome(pile, {"outcome": "success", "summit_time": 41.8, **heap}) == "success"
+    assert paper_outcome(pile, {"outcome": "success", "summit_time": None, **heap}) == "exit, not over the summit"
+    assert paper_outcome(pile, {"outcome": "timeout", "summit_time": 12.0, **heap}) == "timeout"
+    assert paper_outcome(pile, {"outcome": "success", "summit_time": None, "summit_height": None}) == \
         "exit, summit not recorded"                      # a row from an older store
-    assert _mode(box, {"outcome": "success", "summit_time": None, "summit_height": None}) == "success"
+    assert paper_outcome(box, {"outcome": "success", "summit_time": None, "summit_height": None}) == "success"
 
 
 def test_the_fig8_trial_is_of_the_reproduced_design(tmp_path, monkeypatch):
