@@ -48,12 +48,11 @@ def flat_speed(controller: str, amplitude_deg: float) -> float:
 def reproduction_configs(name: str, trials: int) -> list[TrialConfig]:
     """The trial configurations of ``climbcap reproduce --trials TRIALS --feedback
     feedback-sim`` for the scenario ``name``, by seed."""
-    from sim.reproduce import scenario_spec
+    from sim.reproduce import reproduction_specs
     from sim.scenarios import scenario
-    from sim.sweep import spec_from_dict
     from sim.sweep.worker import build_trial_config
-    plan = spec_from_dict(scenario_spec(scenario(name), trials=trials, feedback="feedback-sim")).plan()
-    return [build_trial_config(t.config) for t in sorted(plan, key=lambda t: t.config["seed"])]
+    (spec,) = reproduction_specs([scenario(name)], trials=trials, feedback="feedback-sim")
+    return [build_trial_config(t.config) for t in sorted(spec.plan(), key=lambda t: t.config["seed"])]
 
 
 def run_with_wave(config: TrialConfig, body_wave: bool):
