@@ -29,6 +29,7 @@ import numpy as np
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
 from controller import FeedbackController, sim_feedback_config
+from sim.reproduce import reproduction_configs
 from sim.trial import TrialConfig, TrialWorld, run_trial
 
 FLAT_AMPLITUDES_DEG = (0.0, 5.0, 10.0, 20.0)
@@ -43,16 +44,6 @@ def flat_speed(controller: str, amplitude_deg: float) -> float:
     time, x = result.series.time, result.series.centre[:, 0]
     late = time >= 2 * gait.period
     return float(np.polyfit(time[late], x[late], 1)[0] * gait.period)
-
-
-def reproduction_configs(name: str, trials: int) -> list[TrialConfig]:
-    """The trial configurations of ``climbcap reproduce --trials TRIALS --feedback
-    feedback-sim`` for the scenario ``name``, by seed."""
-    from sim.reproduce import reproduction_specs
-    from sim.scenarios import scenario
-    from sim.sweep.worker import build_trial_config
-    (spec,) = reproduction_specs([scenario(name)], trials=trials, feedback="feedback-sim")
-    return [build_trial_config(t.config) for t in sorted(spec.plan(), key=lambda t: t.config["seed"])]
 
 
 def run_with_wave(config: TrialConfig, body_wave: bool):
@@ -99,7 +90,7 @@ def main(argv=None) -> None:
             for c in FLAT_CONTROLLERS:
                 print(f"| {c} | " + " | ".join(f"{speeds[(c, a)]:.3f}" for a in FLAT_AMPLITUDES_DEG) + " |")
             print()
-        jobs = [(n, config, wave) for n in names for config in reproduction_configs(n, args.trials)
+        jobs = [(n, config, wave) for n in names for config in reproduction_configs(n, args.trials, "feedback-sim")
                 for wave in (True, False)]
         rows = pool.map(_trial, jobs, chunksize=1)
     print(f"the reproduction's {args.trials} draws, feedback-sim with and without the paper's body wave:")

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["DEFAULT_SCENARIOS", "FEEDBACK_CONTROLLERS", "ScenarioResult", "ReproductionResult", "reproduce",
-           "paper_outcome", "reproduction_specs", "scenario_spec"]
+           "paper_outcome", "reproduction_configs", "reproduction_specs", "scenario_spec"]
 
 DEFAULT_SCENARIOS = ("box-15", "box-20", "cylinders-15", "cylinders-25", "two-obstacles", "pile", "pipe",
                      "open-loop-box-15-14", "open-loop-box-20-14")
@@ -69,6 +69,17 @@ def reproduction_specs(scenarios, design: str = "paper", trials: int = 10, feedb
         return []
     mu = spec_from_dict(scenario_spec(scenarios[0], design, trials, feedback=feedback)).design.mu
     return [spec_from_dict(scenario_spec(s, design, trials, mu=mu, feedback=feedback)) for s in scenarios]
+
+
+def reproduction_configs(name: str, trials: int = 10, feedback: str = "feedback", design: str = "paper") -> list:
+    """The trial configurations (:class:`sim.trial.TrialConfig`, by seed) that ``climbcap
+    reproduce --trials TRIALS --feedback FEEDBACK`` runs for the scenario ``name``: the
+    same start offsets, headings, frictions and obstacle layouts, for checks that run
+    them with something changed."""
+    from .scenarios import scenario
+    from .sweep.worker import build_trial_config
+    (spec,) = reproduction_specs([scenario(name)], design, trials, feedback)
+    return [build_trial_config(t.config) for t in sorted(spec.plan(), key=lambda t: t.config["seed"])]
 
 
 @dataclass

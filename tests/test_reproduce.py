@@ -108,6 +108,19 @@ def test_feedback_sim_replaces_the_controller_of_the_feedback_scenarios_only():
         scenario_spec(scenario("box-20"), feedback="pid")
 
 
+def test_reproduction_configs_are_the_trials_the_reproduction_plans():
+    from sim.reproduce import reproduction_configs, reproduction_specs
+    from sim.scenarios import scenario
+    from sim.sweep.worker import build_trial_config
+    configs = reproduction_configs("two-obstacles", trials=3, feedback="feedback-sim")
+    (spec,) = reproduction_specs([scenario("two-obstacles")], trials=3, feedback="feedback-sim")
+    planned = {t.config["seed"]: build_trial_config(t.config) for t in spec.plan()}
+    assert [c.seed for c in configs] == [0, 1, 2]
+    assert configs == [planned[s] for s in (0, 1, 2)]
+    assert {c.controller for c in configs} == {"feedback-sim"}
+    assert len({(c.start_offset, c.yaw, c.design.mu) for c in configs}) == 3      # drawn per trial
+
+
 def test_the_table_says_how_the_failures_ended_and_where(tmp_path, capsys):
     """The paper's open loop without the vertical wave is "stuck after two segments" at a
     10 cm box: the table counts stuck trials (not timeouts: the body sways in place) and

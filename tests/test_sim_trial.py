@@ -324,6 +324,27 @@ def test_the_contact_force_balance_of_a_steady_walk_closes(paper):
     assert len(feet) == 5 and all(p.fz > 0.5 and 0.0 < p.friction_use <= 1.0 + 1e-6 for p in feet)
 
 
+
+def test_the_beam_check_changes_the_beams_the_robot_walks_on():
+    """``benchmarks/two_obstacles_beams.py`` runs the reproduction's two-obstacle draws
+    with the beams' friction changed, or without beams: the built world has them so."""
+    import mujoco
+
+    from sim.reproduce import reproduction_configs
+    from sim.trial import TrialWorld
+    beams = _benchmark("two_obstacles_beams")
+    (config,) = reproduction_configs("two-obstacles", trials=1)
+
+    def beam_frictions(c):
+        model = TrialWorld(c).model
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
+        return {round(float(model.geom_friction[g, 0]), 6) for g, n in enumerate(names) if "/beam_" in n}
+
+    assert beam_frictions(config) == {0.3}
+    assert beam_frictions(beams.with_beams(config, 0.45)) == {0.45}
+    assert beam_frictions(beams.with_beams(config, beams.NO_BEAMS)) == set()
+    assert beams.with_beams(config, 0.45).seed == config.seed
+
 # ------------------------------------------------------------------ stuck or still advancing
 _PERIOD = 3.0
 
