@@ -325,25 +325,33 @@ def test_the_contact_force_balance_of_a_steady_walk_closes(paper):
 
 
 
-def test_the_beam_check_changes_the_beams_the_robot_walks_on():
-    """``benchmarks/two_obstacles_beams.py`` runs the reproduction's two-obstacle draws
-    with the beams' friction changed, or without beams: the built world has them so."""
+def test_the_layout_check_changes_the_boxes_the_robot_walks_on():
+    """``benchmarks/two_obstacles_layout.py`` runs the reproduction's two-obstacle draws
+    with the beams' friction or the gap changed, or without beams: the built world has
+    them so, and the draw is the same."""
     import mujoco
 
     from sim.reproduce import reproduction_configs
     from sim.trial import TrialWorld
-    beams = _benchmark("two_obstacles_beams")
+    layout = _benchmark("two_obstacles_layout")
     (config,) = reproduction_configs("two-obstacles", trials=1)
 
-    def beam_frictions(c):
-        model = TrialWorld(c).model
+    def beams_and_second_face(c):
+        world = TrialWorld(c)
+        model, data = world.model, world.data
         names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
-        return {round(float(model.geom_friction[g, 0]), 6) for g, n in enumerate(names) if "/beam_" in n}
+        beams = {round(float(model.geom_friction[g, 0]), 6) for g, n in enumerate(names) if "/beam_" in n}
+        second = names.index("obstacle/two-boxes/second")
+        return beams, round(float(data.geom_xpos[second, 0] - model.geom_size[second, 0]), 6)
 
-    assert beam_frictions(config) == {0.3}
-    assert beam_frictions(beams.with_beams(config, 0.45)) == {0.45}
-    assert beam_frictions(beams.with_beams(config, beams.NO_BEAMS)) == set()
-    assert beams.with_beams(config, 0.45).seed == config.seed
+    assert beams_and_second_face(config) == ({0.3}, 0.95)
+    assert beams_and_second_face(layout.with_boxes(config, {"beam_friction": 0.45})) == ({0.45}, 0.95)
+    assert beams_and_second_face(layout.with_boxes(config, layout.NO_BEAMS)) == (set(), 0.95)
+    assert beams_and_second_face(layout.with_boxes(config, {"gap": 0.6})) == ({0.3}, 1.05)
+    changed = layout.with_boxes(config, {"gap": 0.6})
+    assert (changed.seed, changed.start_offset, changed.yaw, changed.design) == \
+        (config.seed, config.start_offset, config.yaw, config.design)
+    assert layout.label({"gap": 0.6}) == "gap 0.6 m" and layout.label(layout.NO_BEAMS) == "no beams"
 
 # ------------------------------------------------------------------ stuck or still advancing
 _PERIOD = 3.0
