@@ -324,7 +324,6 @@ def test_the_contact_force_balance_of_a_steady_walk_closes(paper):
     assert len(feet) == 5 and all(p.fz > 0.5 and 0.0 < p.friction_use <= 1.0 + 1e-6 for p in feet)
 
 
-
 def test_the_layout_check_changes_the_boxes_the_robot_walks_on():
     """``benchmarks/two_obstacles_layout.py`` runs the reproduction's two-obstacle draws
     with the beams' friction or the gap changed, or without beams: the built world has
@@ -347,11 +346,12 @@ def test_the_layout_check_changes_the_boxes_the_robot_walks_on():
     assert beams_and_second_face(config) == ({0.3}, 0.95)
     assert beams_and_second_face(layout.with_boxes(config, {"beam_friction": 0.45})) == ({0.45}, 0.95)
     assert beams_and_second_face(layout.with_boxes(config, layout.NO_BEAMS)) == (set(), 0.95)
-    assert beams_and_second_face(layout.with_boxes(config, {"gap": 0.6})) == ({0.3}, 1.05)
-    changed = layout.with_boxes(config, {"gap": 0.6})
-    assert (changed.seed, changed.start_offset, changed.yaw, changed.design) == \
+    wider = layout.with_boxes(config, {"gap": 0.6})
+    assert beams_and_second_face(wider) == ({0.3}, 1.05)
+    assert (wider.seed, wider.start_offset, wider.yaw, wider.design) == \
         (config.seed, config.start_offset, config.yaw, config.design)
     assert layout.label({"gap": 0.6}) == "gap 0.6 m" and layout.label(layout.NO_BEAMS) == "no beams"
+
 
 # ------------------------------------------------------------------ stuck or still advancing
 _PERIOD = 3.0
