@@ -88,7 +88,7 @@ def main(argv=None) -> None:
             mine = [r for r in rows if r[0] == c and r[1] == k]
             times = [r[3] for r in mine if r[2] == "success"]
             lo, hi = wilson_interval(len(times), len(mine))
-            rates[(c, k)] = (len(times) / len(mine), lo, hi)
+            rates[(c, label(changes))] = (len(times) / len(mine), lo, hi)
             outcomes = ", ".join(f"{o} {n}" for o, n in Counter(r[2] for r in mine).most_common())
             median = f"{np.median(times):.1f} s" if times else "n/a"
             print(f"| {label(changes)} | {c} | {len(times)} / {len(mine)} | {100 * lo:.0f} to {100 * hi:.0f} % "
@@ -98,18 +98,18 @@ def main(argv=None) -> None:
 
 
 def _plot(rates, controllers, frictions, out, trials) -> None:
-    """Successes against the beams' friction (variants 0 .. len(frictions) - 1), and the
-    no-beams variant (the next) as a dotted line."""
+    """Successes against the beams' friction, and the no-beams variant as a dotted line
+    (``rates`` by controller and :func:`label`)."""
     import matplotlib.pyplot as plt
 
     from sim.plots import save
     fig, ax = plt.subplots(figsize=(5, 3.4))
     for n, c in enumerate(controllers):
-        p, lo, hi = (np.array([rates[(c, k)][i] for k in range(len(frictions))]) for i in range(3))
+        p, lo, hi = (np.array([rates[(c, label({"beam_friction": f}))][i] for f in frictions]) for i in range(3))
         shift = 0.004 * (n - (len(controllers) - 1) / 2)
         line = ax.errorbar(np.array(frictions) + shift, 100 * p, yerr=[100 * (p - lo), 100 * (hi - p)],
                            marker="o", capsize=3, label=c)
-        ax.axhline(100 * rates[(c, len(frictions))][0], color=line[0].get_color(), ls=":", lw=1,
+        ax.axhline(100 * rates[(c, label(NO_BEAMS))][0], color=line[0].get_color(), ls=":", lw=1,
                    label=f"{c}, no beams")
     ax.axhline(80, color="k", ls="--", lw=0.8, label="4 of 5 (the issue's bar)")
     ax.axvline(0.3, color="0.6", lw=0.8)
