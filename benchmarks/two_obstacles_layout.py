@@ -7,12 +7,14 @@ one the robot's feet feel on them), with the paper's 0.5 m between the boxes. Th
 reproduction's draws (``climbcap reproduce --trials N``: the same start offsets, headings
 and frictions) of the ``two-obstacles`` scenario with the beams' friction set to each of
 ``--frictions`` and with no beams (bare boxes of the robot's mu), and with the gap set to
-each of ``--gaps``. It prints, per variant and controller, the successes with a Wilson 95 %
+each of ``--gaps``, and with the beams laid out as each of ``--beams`` (their height, width
+and spacing, at the preset's friction). It prints, per variant and controller, the successes with a Wilson 95 %
 interval, the other outcomes and the successes' median time to cross. The plot (``--out``)
 shows the success rate against the beams' friction.
 
     python benchmarks/two_obstacles_layout.py [--trials 120] [--workers 2]
         [--frictions 0.2,0.25,0.3,0.35,0.4,0.5] [--gaps 0.45,0.55,0.6]
+        [--beams 0.005x0.03@0.075,0.02x0.03@0.075,0.01x0.03@0.15]
         [--controllers feedback-sim] [--out docs/figures/two_obstacles_layout.png]
 """
 
@@ -39,10 +41,28 @@ def with_boxes(config, changes: dict):
     return dataclasses.replace(config, obstacle=dataclasses.replace(config.obstacle, **changes))
 
 
+_BEAM_LAYOUT = ("beam_thickness", "beam_width", "beam_pitch")
+
+
+def beam_layout(text: str) -> dict:
+    """``"THICKNESS x WIDTH @ PITCH"`` (m, e.g. ``"0.02x0.03@0.075"``) as the boxes' beam fields."""
+    try:
+        size, pitch = text.split("@")
+        thickness, width = size.split("x")
+        values = [float(v) for v in (thickness, width, pitch)]
+    except ValueError:
+        raise ValueError(f"a beam layout is THICKNESSxWIDTH@PITCH in m (e.g. 0.02x0.03@0.075), "
+                         f"got {text!r}") from None
+    return dict(zip(_BEAM_LAYOUT, values))
+
+
 def label(changes: dict) -> str:
     """A variant in words."""
     if changes == NO_BEAMS:
         return "no beams"
+    if set(changes) == set(_BEAM_LAYOUT):
+        t, w, p = (100 * changes[k] for k in _BEAM_LAYOUT)
+        return f"beams {t:g} cm high, {w:g} cm wide, every {p:g} cm"
     return ", ".join(f"gap {v:g} m" if k == "gap" else f"beams' friction {v:g}" for k, v in changes.items())
 
 
@@ -65,14 +85,21 @@ def main(argv=None) -> None:
                         help="comma-separated beam frictions (the preset's is 0.3), run with the no-beams "
                              "variant; empty: neither")
     parser.add_argument("--gaps", default="", help="comma-separated gaps between the boxes, m (the paper's is 0.5)")
+    parser.add_argument("--beams", default="",
+                        help="comma-separated beam layouts THICKNESSxWIDTH@PITCH, m (the preset's is "
+                             "0.01x0.03@0.075), at the preset's friction")
     parser.add_argument("--controllers", default="feedback-sim", help="comma-separated: feedback-sim, feedback")
     parser.add_argument("--out", default=None, help="plot of the frictions (PNG); none if not given")
     args = parser.parse_args(argv)
     frictions, gaps = _floats(args.frictions), _floats(args.gaps)
+    try:
+        layouts = [beam_layout(v) for v in args.beams.split(",") if v.strip()]
+    except ValueError as e:
+        parser.error(f"--beams: {e}")
     variants = ([{"beam_friction": f} for f in frictions] + ([NO_BEAMS] if frictions else [])
-                + [{"gap": g} for g in gaps])
+                + [{"gap": g} for g in gaps] + layouts)
     if not variants:
-        parser.error("nothing to run: give --frictions or --gaps")
+        parser.error("nothing to run: give --frictions, --gaps or --beams")
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     jobs = [(c, k, changes, config) for c in controllers
             for config in reproduction_configs("two-obstacles", args.trials, c)

@@ -326,8 +326,8 @@ def test_the_contact_force_balance_of_a_steady_walk_closes(paper):
 
 def test_the_layout_check_changes_the_boxes_the_robot_walks_on():
     """``benchmarks/two_obstacles_layout.py`` runs the reproduction's two-obstacle draws
-    with the beams' friction or the gap changed, or without beams: the built world has
-    them so, and the draw is the same."""
+    with the beams' friction, their layout or the gap changed, or without beams: the built
+    world has them so, and the draw is the same."""
     import mujoco
 
     from sim.reproduce import reproduction_configs
@@ -351,6 +351,17 @@ def test_the_layout_check_changes_the_boxes_the_robot_walks_on():
     assert (wider.seed, wider.start_offset, wider.yaw, wider.design) == \
         (config.seed, config.start_offset, config.yaw, config.design)
     assert layout.label({"gap": 0.6}) == "gap 0.6 m" and layout.label(layout.NO_BEAMS) == "no beams"
+
+    sparse = layout.beam_layout("0.02x0.02@0.15")
+    world = TrialWorld(layout.with_boxes(config, sparse))
+    model, data = world.model, world.data
+    beams = [g for g in range(model.ngeom) if "/beam_" in (model.geom(g).name or "")]
+    assert len(beams) == 6                              # 3 a box: 0.43 m of span at 0.15 m
+    assert np.allclose(model.geom_size[beams], [0.01, 0.6, 0.01])
+    assert sorted({round(float(data.geom_xpos[g, 2] + 0.01), 6) for g in beams}) == [0.13, 0.15]
+    assert layout.label(sparse) == "beams 2 cm high, 2 cm wide, every 15 cm"
+    with pytest.raises(ValueError, match="THICKNESSxWIDTH@PITCH"):
+        layout.beam_layout("0.02x0.02")
 
 
 # ------------------------------------------------------------------ stuck or still advancing
