@@ -8,8 +8,9 @@ reproduction's draws (``climbcap reproduce --trials N``: the same start offsets,
 and frictions) of the ``two-obstacles`` scenario with the beams' friction set to each of
 ``--frictions`` and with no beams (bare boxes of the robot's mu), and with the gap set to
 each of ``--gaps``, and with the beams laid out as each of ``--beams`` (their height, width
-and spacing, at the preset's friction). It prints, per variant and controller, the successes with a Wilson 95 %
-interval, the other outcomes and the successes' median time to cross. The plot (``--out``)
+and spacing, at the preset's friction). It prints, per variant and controller, the
+successes with a Wilson 95 % interval, the other outcomes and the successes' median time
+to cross. The plot (``--out``)
 shows the success rate against the beams' friction.
 
     python benchmarks/two_obstacles_layout.py [--trials 120] [--workers 2]
@@ -27,6 +28,7 @@ from collections import Counter
 
 import numpy as np
 
+from sim.obstacles import ObstacleError
 from sim.reproduce import paper_outcome, reproduction_configs
 from sim.scenarios import scenario
 from sim.sweep.stats import wilson_interval
@@ -101,8 +103,16 @@ def main(argv=None) -> None:
     if not variants:
         parser.error("nothing to run: give --frictions, --gaps or --beams")
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    jobs = [(c, k, changes, config) for c in controllers
-            for config in reproduction_configs("two-obstacles", args.trials, c)
+    unknown = [c for c in controllers if c not in ("feedback", "feedback-sim")]
+    if not controllers or unknown:
+        parser.error(f"--controllers: give feedback-sim, feedback or both, got {args.controllers!r}")
+    configs = {c: reproduction_configs("two-obstacles", args.trials, c) for c in controllers}
+    for changes in variants:            # an impossible variant is told here, not from a worker
+        try:
+            with_boxes(configs[controllers[0]][0], changes)
+        except ObstacleError as e:
+            parser.error(f"{label(changes)}: {e}")
+    jobs = [(c, k, changes, config) for c in controllers for config in configs[c]
             for k, changes in enumerate(variants)]
     with multiprocessing.Pool(args.workers) as pool:
         rows = pool.map(_trial, jobs, chunksize=1)
