@@ -10,8 +10,7 @@ and frictions) of the ``two-obstacles`` scenario with the beams' friction set to
 each of ``--gaps``, and with the beams laid out as each of ``--beams`` (their height, width
 and spacing, at the preset's friction). It prints, per variant and controller, the
 successes with a Wilson 95 % interval, the other outcomes and the successes' median time
-to cross. The plot (``--out``)
-shows the success rate against the beams' friction.
+to cross. The plot (``--out``) shows the success rate against the beams' friction.
 
     python benchmarks/two_obstacles_layout.py [--trials 120] [--workers 2]
         [--frictions 0.2,0.25,0.3,0.35,0.4,0.5] [--gaps 0.45,0.55,0.6]
@@ -29,7 +28,7 @@ from collections import Counter
 import numpy as np
 
 from sim.obstacles import ObstacleError
-from sim.reproduce import paper_outcome, reproduction_configs
+from sim.reproduce import FEEDBACK_CONTROLLERS, paper_outcome, reproduction_configs
 from sim.scenarios import scenario
 from sim.sweep.stats import wilson_interval
 from sim.trial import run_trial
@@ -103,9 +102,9 @@ def main(argv=None) -> None:
     if not variants:
         parser.error("nothing to run: give --frictions, --gaps or --beams")
     controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
-    unknown = [c for c in controllers if c not in ("feedback", "feedback-sim")]
-    if not controllers or unknown:
-        parser.error(f"--controllers: give feedback-sim, feedback or both, got {args.controllers!r}")
+    if not controllers or not set(controllers) <= set(FEEDBACK_CONTROLLERS):
+        parser.error(f"--controllers: give one or more of {', '.join(FEEDBACK_CONTROLLERS)}, "
+                     f"got {args.controllers!r}")
     configs = {c: reproduction_configs("two-obstacles", args.trials, c) for c in controllers}
     for changes in variants:            # an impossible variant is told here, not from a worker
         try:
