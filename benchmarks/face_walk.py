@@ -1,21 +1,21 @@
 """Why `feedback-sim` beats b1 at mu = 0.7: the robot walks its second segment up the face.
 
-b1 = h0 + max(L_c, L_h) takes the head joint near its walking height h0 (7 cm on the
-preset) while the head swings up onto the box, and b1 has no mu in it. In the limit check
-(docs/limit_check_feedback_sim_report.md) the preset at mu = 0.7 climbs boxes above
-b1's 24.8 cm (H50 27.5 cm). This runs one such trial, a 30 cm box with `feedback-sim`,
+b1 = h0 + max(L_c, L_h) takes the head joint near its walking height h0 while the head
+swings up onto the box, and b1 has no mu in it. In the limit check
+(docs/limit_check_feedback_sim_report.md) the preset at mu = 0.7 climbs boxes above b1
+(H50 27.5 cm against 23.9). This runs one such trial, a 27.5 cm box with `feedback-sim`,
 at mu = 0.5 and 0.7 (the same seed of the scenario's randomized draw, so the start and
 heading are the same and the friction is drawn within +-10 % of each), and plots the head
 joint's height against h0 and the box, segment 2's pitch, and the head joint's distance
-to the face.
+to the face. h0 and b1 are those of the gait `feedback-sim` walks (without the horizontal
+body wave: `controller.walked_gait`).
 
-docs/figures/face_walk.png was drawn on 2026-12-19, with the antenna's 6 mm tip and
-`feedback-sim`'s K_p1 = 3 (the head crosses at mu = 0.71). With the 1.5 cm tip and
-K_p1 = 2.5 (2026-12-21) the same draw still walks segment 2 up the face at mu = 0.71
-(42 deg nose-up, the head joint up to 39.2 cm) but times out, and the limit check's
-climbs above b1 at mu = 0.7 are down to 4 of 10 at 27.5 cm.
+docs/figures/face_walk.png is seed 0 on the model of 2026-12-22 (the 1.5 cm tip, K_p1 =
+2.5, the back-EMF, no body wave). Until then it showed seed 7 on a 30 cm box, drawn on
+2026-12-19 with the 6 mm tip and K_p1 = 3; on the later model that draw walks segment 2
+up the face but times out.
 
-    python benchmarks/face_walk.py [--height 0.30] [--seed 7] [--out docs/figures/face_walk.png]
+    python benchmarks/face_walk.py [--height 0.275] [--seed 0] [--out docs/figures/face_walk.png]
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ import numpy as np
 from climbcap.bounds import analyze
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
+from controller import walked_gait
 from sim.obstacles import Box
 from sim.plots import save
 from sim.scenarios import scenario
@@ -70,11 +71,11 @@ def run(mu: float, height: float, seed: int):
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--height", type=float, default=0.30, help="box height, m (default 0.30)")
-    parser.add_argument("--seed", type=int, default=7, help="the scenario's randomized draw (default 7)")
+    parser.add_argument("--height", type=float, default=0.275, help="box height, m (default 0.275)")
+    parser.add_argument("--seed", type=int, default=0, help="the scenario's randomized draw (default 0)")
     parser.add_argument("--out", type=Path, default=Path("docs/figures/face_walk.png"))
     args = parser.parse_args(argv)
-    bounds = analyze(preset("paper")).bounds
+    bounds = analyze(preset("paper"), walked_gait("feedback-sim", PAPER_GAIT)).bounds
     h0, b1 = bounds.h0, bounds.b1
 
     import matplotlib
@@ -105,7 +106,7 @@ def main(argv=None) -> None:
     axes[2].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"feedback-sim on a {100 * args.height:.0f} cm box, seed {args.seed}", fontsize=10)
+    fig.suptitle(f"feedback-sim on a {100 * args.height:g} cm box, seed {args.seed}", fontsize=10)
     fig.tight_layout()
     print("figure:", save(fig, args.out))
 
