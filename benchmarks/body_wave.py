@@ -30,7 +30,7 @@ from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
 from controller import FeedbackController, sim_feedback_config
 from sim.reproduce import reproduction_configs
-from sim.trial import TrialConfig, TrialWorld, run_trial
+from sim.trial import TrialConfig, run_trial
 
 FLAT_AMPLITUDES_DEG = (0.0, 5.0, 10.0, 20.0)
 FLAT_CONTROLLERS = ("feedback", "open-loop", "open-loop-flat")
@@ -48,14 +48,8 @@ def flat_speed(controller: str, amplitude_deg: float) -> float:
 
 def run_with_wave(config: TrialConfig, body_wave: bool):
     """One trial with ``feedback-sim``'s configuration, its body wave as given."""
-    world = TrialWorld(config)
     feedback = dataclasses.replace(sim_feedback_config(config.design), body_wave=body_wave)
-    controller = FeedbackController(config.design, config.gait, feedback)
-    for _ in range(world.ticks):
-        world.plant.write(controller.update(world.plant.read()))
-        if world.step():
-            break
-    return world.result(controller.log)
+    return run_trial(config, controller=FeedbackController(config.design, config.gait, feedback))
 
 
 def _trial(args):

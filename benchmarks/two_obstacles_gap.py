@@ -99,7 +99,7 @@ def main(argv=None) -> None:
     print("outcomes:", ", ".join(f"{o} {n}" for o, n in counts.items()))
 
     import matplotlib.pyplot as plt
-    colours = {"success": "tab:green", "detour": "tab:red", "timeout": "tab:orange", "stuck": "tab:purple"}
+    colours = {"success": "tab:green", "detour": "tab:red", "side-exit": "tab:pink", "timeout": "tab:orange", "stuck": "tab:purple"}
     fig, (ax_x, ax_h) = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
     for r in runs:
         c = colours.get(r["outcome"], "grey")

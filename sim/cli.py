@@ -328,6 +328,7 @@ def _summary(result, obstacle_spec: str | None, wall: float, plots, video) -> di
         "far_x_m": result.far_x,
         "summit_height_m": result.summit_height,
         "summit_time_s": result.summit_time,
+        "top_time_s": result.top_time,
         "controller": config.controller,
         "vertical_amplitude_rad": vertical,
         "cycles": config.cycles,
@@ -366,6 +367,7 @@ def _format(s: dict) -> str:
         "stuck": f"stuck ({s['reason']})",
         "timeout": f"timeout ({s['reason']})",
         "detour": f"detour ({s['reason']}): walked around, not over",
+        "side-exit": f"side exit ({s['reason']}): climbed on, then left the top by a side",
         "diverged": f"diverged ({s['reason'] or 'simulation broke down'}): not a result",
         "walked": "walked (flat ground)",
     }.get(s["outcome"], s["outcome"])
@@ -378,6 +380,9 @@ def _format(s: dict) -> str:
         lines.insert(1, f"  scenario         {s['scenario']} (the paper: {s['paper']}), mu {s['mu']:.3f}")
     top = f" (obstacle top {_cm(s['top_height_m'])})" if s["top_height_m"] is not None else ""
     lines.append(f"  max head height  {_cm(s['max_head_height_m'])}{top}")
+    if s["top_height_m"] is not None:
+        when = "never" if s["top_time_s"] is None else f"first at {s['top_time_s']:.2f} s"
+        lines.append(f"  over the top     {when}")
     if s["summit_height_m"] is not None:
         when = "never" if s["summit_time_s"] is None else f"at {s['summit_time_s']:.2f} s"
         lines.append(f"  over the summit  {when} (the settled heap's top layer, "

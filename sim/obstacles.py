@@ -84,7 +84,10 @@ class ObstacleInfo:
     ``geoms``/``bodies``/``joints``: the names added (bodies and joints only for free
     pieces); ``heap``: the loose cylinder geoms whose settled top is the obstacle's peak
     (the pile; :class:`sim.summit.Summit`), empty where the peak is fixed; ``details``:
-    obstacle-specific geometry (see each class).
+    obstacle-specific geometry (see each class); ``last_near_x`` and ``last_top``: where
+    the top of the part the head leaves by ``far_x`` begins and how high it is (None: the
+    whole obstacle's, ``near_x`` and ``top_height``; two boxes: the second's), for
+    :meth:`over_top`.
     """
 
     name: str
@@ -98,6 +101,18 @@ class ObstacleInfo:
     joints: list[str] = dataclasses.field(default_factory=list)
     heap: list[str] = dataclasses.field(default_factory=list)
     details: dict = dataclasses.field(default_factory=dict)
+    last_near_x: float | None = None
+    last_top: float | None = None
+
+    def over_top(self, point) -> bool:
+        """Whether ``point`` (world, m; the head joint) is over the top of the part the
+        head leaves by ``far_x``: between its near face and ``far_x``, within
+        ``half_width`` of the centre line and at least its top's height above the ground
+        (a point there that high is above the top, not in the obstacle)."""
+        near = self.near_x if self.last_near_x is None else self.last_near_x
+        top = self.top_height if self.last_top is None else self.last_top
+        x, y, z = point[0], point[1], point[2]
+        return near <= x <= self.far_x and abs(y) <= self.half_width and z >= top
 
     @property
     def names(self) -> list[str]:
@@ -561,7 +576,8 @@ class TwoBoxes(_Obstacle):
                            pos=[near + off, 0.0, h - self.beam_thickness / 2])
             boxes.append({"near_x": near, "far_x": near + self.length, "height": h})
         return ObstacleInfo(b.prefix, self.kind, x0, boxes[1]["far_x"],
-                            max(self.first, self.second), self.width / 2, details={"boxes": boxes})
+                            max(self.first, self.second), self.width / 2, details={"boxes": boxes},
+                            last_near_x=boxes[1]["near_x"], last_top=boxes[1]["height"])
 
 
 @dataclass(frozen=True)

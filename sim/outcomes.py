@@ -18,8 +18,11 @@ STUCK_ADVANCE = 0.01
 OUTCOMES = {
     "success": "the head fully passed the far side (the head joint beyond the obstacle's far edge, "
                "over the obstacle), with the time it happened; the trial stops there",
-    "detour": "the head passed the far edge beside the obstacle: the robot walked around it, a "
-              "failure to climb; the trial stops there",
+    "detour": "the head passed the far edge beside the obstacle, never having been over its top: the "
+              "robot walked around it, a failure to climb; the trial stops there",
+    "side-exit": "the head passed the far edge beside the obstacle after having been over its top (for "
+                 "two boxes, the second's): the robot climbed on, turned and left the top by a side, a "
+                 "failure (the head did not pass the far side); the trial stops there",
     "stuck": f"no success, and the robot's centre advanced less than {100 * STUCK_ADVANCE:g} cm per gait "
              f"cycle over the last {STUCK_CYCLES} cycles (cycle means: swaying in place is not progress)",
     "timeout": "no success, but still advancing at the end",
@@ -29,7 +32,7 @@ OUTCOMES = {
 }
 """Every outcome a trial can have, in words."""
 
-OUTCOME_RULES = 3
+OUTCOME_RULES = 4
 """Revision of what a trial's outcome and metrics mean. It is part of every trial's
 versions (:func:`sim.trial.versions`), and so of every sweep key: a stored result is never
 reused under rules it was not judged by. 1: any head past the far edge was a success; 2
@@ -37,7 +40,8 @@ reused under rules it was not judged by. 1: any head past the far edge was a suc
 loose heap record the summit; 3 (from 2026-12-22): ``stuck`` is judged on the net advance
 over the last :data:`STUCK_CYCLES` cycles (:func:`net_advance`), not on the centre's range
 over the last one (the body's sway alone spans more than 1 cm, so a robot pinned at a face
-read ``timeout``)."""
+read ``timeout``); 4 (from 2026-12-23): a head past the far edge beside the obstacle after
+it was over the top is a ``side-exit``, no longer a ``detour``."""
 
 
 def net_advance(time, x, period: float, cycles: float = STUCK_CYCLES) -> tuple[float, float]:

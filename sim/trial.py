@@ -8,9 +8,13 @@ beyond the obstacle's far edge, over the obstacle (within its ``half_width`` of 
 centre line). Outcomes:
 
 * ``"success"``, with the time it happened;
-* ``"detour"``: the head passed the far edge beside the obstacle: the robot turned and
-  walked around it (the trial ends there; a failure to climb, with the reason saying
-  where the head passed);
+* ``"detour"``: the head passed the far edge beside the obstacle without ever having
+  been over its top: the robot turned and walked around it (the trial ends there; a
+  failure to climb, with the reason saying where the head passed);
+* ``"side-exit"``: the head passed the far edge beside the obstacle after it had been
+  over its top (:meth:`sim.obstacles.ObstacleInfo.over_top`; for two boxes, the
+  second's): the robot climbed on, turned, and left the top by a side (a failure too: the
+  head did not pass the far side; the trial ends there);
 * ``"stuck"``: no success, and the robot's centre advanced less than
   :data:`~sim.outcomes.STUCK_ADVANCE` per gait cycle over the last
   :data:`~sim.outcomes.STUCK_CYCLES` cycles (:func:`sim.outcomes.net_advance`: cycle
@@ -128,6 +132,9 @@ class TrialResult:
     """The settled heap's highest point above the ground, m (None: no loose heap)."""
     summit_time: float | None = None
     """When the head joint first went over the heap's summit, s (None: never, or no heap)."""
+    top_time: float | None = None
+    """When the head joint first went over the obstacle's top (for two boxes, the second's;
+    :meth:`sim.obstacles.ObstacleInfo.over_top`), s (None: never, or flat ground)."""
 
     @property
     def success(self) -> bool:
@@ -218,6 +225,7 @@ class TrialWorld:
         self.far_x = None if info is None else info.far_x
         self.top_height = None if info is None else info.top_height
         self.half_width = None if info is None else info.half_width
+        self._info = info
         self._head_site = model.site("head_joint").id
         self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)],
                                   dtype=np.intp)
@@ -232,10 +240,12 @@ class TrialWorld:
         self._record_args = (data.site_xpos[self._head_site], data.xpos, self._segments, data.qpos, data.qvel,
                              self._warnings, root_dof, _RUNAWAY_SPEED, _RUNAWAY_SPIN)
         self.outcome: str | None = None
-        """``"success"``, ``"detour"`` or ``"diverged"`` once the trial has ended early, else None."""
+        """``"success"``, ``"detour"``, ``"side-exit"`` or ``"diverged"`` once the trial has
+        ended early, else None."""
         self.reason = ""
         self.time_to_success: float | None = None
         self.summit_time: float | None = None
+        self.top_time: float | None = None
         if int(np.sum(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)) > 1:
             settle(model, data, SETTLE_TIME)     # free obstacle pieces come to rest first
             data.time = 0.0
@@ -247,7 +257,8 @@ class TrialWorld:
 
     def step(self) -> bool:
         """One control tick of physics with the actuators' current targets; logs the
-        head and centre; True once the trial has ended (success, detour or divergence)."""
+        head and centre; True once the trial has ended (success, detour, side exit or
+        divergence)."""
         model, data = self.model, self.data
         mujoco.mj_step(model, data, nstep=self.steps_per_tick)
         k = self._n
@@ -258,6 +269,8 @@ class TrialWorld:
         head = self._heads[k]
         if self.summit is not None and self.summit_time is None and self.summit.under(data, head) is not None:
             self.summit_time = data.time
+        if self.top_time is None and self._info is not None and self._info.over_top(head):
+            self.top_time = data.time
         if health:
             self.outcome, self.reason = "diverged", _divergence_reason(health, self._warnings)
         elif self.outcome is None and self.far_x is not None and head[0] > self.far_x:   # the first end counts
@@ -265,9 +278,13 @@ class TrialWorld:
             if _within_width(y, self.half_width):
                 self.outcome, self.time_to_success = "success", data.time
             else:
-                self.outcome = "detour"
-                self.reason = (f"the head passed the far edge at y = {y:+.2f} m, beside the obstacle, "
-                               f"which spans y = +-{self.half_width:.2f} m")
+                beside = (f"the head passed the far edge at y = {y:+.2f} m, beside the obstacle, "
+                          f"which spans y = +-{self.half_width:.2f} m")
+                if self.top_time is None:
+                    self.outcome, self.reason = "detour", beside
+                else:
+                    self.outcome = "side-exit"
+                    self.reason = f"over the top from {self.top_time:.2f} s, then off by a side: {beside}"
         return self.outcome is not None
 
     def _grow(self) -> None:
@@ -294,8 +311,8 @@ class TrialWorld:
         return TimeSeries(self.times.copy(), self.heads.copy(), self.centres.copy())
 
     def ending(self) -> tuple[str, str]:
-        """The outcome and its reason: success, detour or diverged if the trial ended
-        early; else walked (flat ground), stuck (under :data:`STUCK_ADVANCE` per cycle over
+        """The outcome and its reason: success, detour, side-exit or diverged if the trial
+        ended early; else walked (flat ground), stuck (under :data:`STUCK_ADVANCE` per cycle over
         the last :data:`~sim.outcomes.STUCK_CYCLES` cycles, :func:`net_advance`) or timeout."""
         if self.outcome is not None:
             return self.outcome, self.reason
@@ -319,21 +336,26 @@ class TrialWorld:
                            far_x=self.far_x, top_height=self.top_height, reason=reason,
                            versions=versions(),
                            half_width=self.half_width, summit_time=self.summit_time,
-                           summit_height=None if self.summit is None else self.summit.height)
+                           summit_height=None if self.summit is None else self.summit.height,
+                           top_time=self.top_time)
 
 
-def run_trial(config: TrialConfig, observer=None, *, through: bool = False) -> TrialResult:
+def run_trial(config: TrialConfig, observer=None, *, through: bool = False, controller=None) -> TrialResult:
     """Run one trial (see module docs).
 
     ``observer(model, data)``, if given, is called once before the first control tick and
     after every tick (e.g. to render video frames); it must not change ``data``.
     ``through=True`` runs all the cycles even after a success or detour (the outcome and
     its time stay those of the first end; a divergence still stops it): the rest of the
-    robot's climb, for plots such as the paper's Fig. 8.
+    robot's climb, for plots such as the paper's Fig. 8. ``controller``, if given, is the
+    controller object to run (one :meth:`update` per tick, a ``log``) instead of the one
+    ``config.controller`` names: a check that changes one of its settings. The result's
+    config still names ``config.controller``.
     """
     world = TrialWorld(config)
     plant = world.plant
-    controller = make_controller(config.controller, config.design, config.gait)
+    if controller is None:
+        controller = make_controller(config.controller, config.design, config.gait)
     if observer is not None:
         observer(world.model, world.data)
     for _ in range(world.ticks):

@@ -200,6 +200,40 @@ def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, 
         assert "beside the obstacle" in result.reason and result.time_to_success is None
 
 
+def _move_robot(world, dx, dy, dz=0.0):
+    """Shift the whole robot by (dx, dy, dz), m, and recompute positions."""
+    import mujoco
+    model, data = world.model, world.data
+    root = int(np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
+    adr = model.jnt_qposadr[root]
+    data.qpos[adr:adr + 3] += (dx, dy, dz)
+    mujoco.mj_forward(model, data)
+    return data.site_xpos[model.site("head_joint").id]
+
+
+@pytest.mark.parametrize("onto, outcome", [("first", "detour"), ("second", "side-exit")])
+def test_a_head_that_was_over_the_last_top_and_leaves_it_by_a_side_is_a_side_exit(paper, onto, outcome):
+    """Two boxes: the robot lifted whole over the middle of one box's top for one tick,
+    then moved beside the course past the far edge. Over the second box's top it climbed
+    on and left by a side (side-exit); over the first only, it went around the second
+    (detour)."""
+    from sim.obstacles import TwoBoxes
+    from sim.trial import TrialWorld
+    world = TrialWorld(TrialConfig(paper, TwoBoxes(), controller="open-loop", cycles=1))
+    box = world._info.details["boxes"][0 if onto == "first" else 1]
+    head = world.data.site_xpos[world.model.site("head_joint").id].copy()
+    _move_robot(world, (box["near_x"] + box["far_x"]) / 2 - head[0], 0.0, box["height"] + 0.1 - head[2])
+    assert not world.step()
+    assert (world.top_time is not None) is (onto == "second")
+    head = world.data.site_xpos[world.model.site("head_joint").id].copy()
+    _move_robot(world, world.far_x + 0.05 - head[0], 1.5)
+    assert world.step()
+    result = world.result(log=None)
+    assert result.outcome == outcome and not result.head_past_far_edge()
+    assert "beside the obstacle" in result.reason
+    assert ("over the top from" in result.reason) is (outcome == "side-exit")
+
+
 def test_the_summit_time_is_when_the_head_first_goes_over_the_piles_top_layer(paper):
     """The robot, lifted whole above the settled pile with its head joint over a bridge of
     the top layer, is over the summit after one tick; at the start it is not."""

@@ -4,7 +4,7 @@
 process being killed at any point) holds the table ``trials``: the key, outcome, reason,
 the metrics (``time_to_success``, ``max_head_height``, ``speed_bl_per_cycle``,
 ``final_head_x``, ``far_x``, ``top_height``, ``summit_height``, ``summit_time``,
-``sim_time``, ``ticks``, ``wall_time``), the
+``top_time``, ``sim_time``, ``ticks``, ``wall_time``), the
 trial's grid values and draws (JSON), its full configuration and versions (JSON), the
 path of its time series (relative to the database's folder), the run that recorded it,
 ``attempt`` (how many times the key was recorded: 1 unless a finished trial ran again)
@@ -35,7 +35,7 @@ __all__ = ["ResultStore", "SweepStoreError", "METRICS", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = "1"
 METRICS = ("time_to_success", "max_head_height", "speed_bl_per_cycle", "final_head_x", "far_x",
-           "top_height", "summit_height", "summit_time", "sim_time", "ticks", "wall_time")
+           "top_height", "summit_height", "summit_time", "top_time", "sim_time", "ticks", "wall_time")
 _JSON = ("grid", "draws", "config", "versions")
 _COLUMNS = ("key", "outcome", "reason", "success", *METRICS, *_JSON, "series", "run", "attempt",
             "retries", "finished_at")
@@ -67,6 +67,7 @@ CREATE TABLE IF NOT EXISTS trials (
     top_height REAL,
     summit_height REAL,
     summit_time REAL,
+    top_time REAL,
     sim_time REAL,
     ticks INTEGER,
     wall_time REAL,

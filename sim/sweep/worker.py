@@ -55,6 +55,7 @@ def _metrics(result) -> dict:
         "top_height": _finite(result.top_height),
         "summit_height": _finite(result.summit_height),
         "summit_time": _finite(result.summit_time),
+        "top_time": _finite(result.top_time),
         "sim_time": _finite(s.time[-1]) if n else 0.0,
         "ticks": int(n),
     }
