@@ -329,6 +329,7 @@ def _summary(result, obstacle_spec: str | None, wall: float, plots, video) -> di
         "summit_height_m": result.summit_height,
         "summit_time_s": result.summit_time,
         "top_time_s": result.top_time,
+        "exit_top_m": result.exit_top,
         "controller": config.controller,
         "vertical_amplitude_rad": vertical,
         "cycles": config.cycles,
@@ -382,7 +383,9 @@ def _format(s: dict) -> str:
     lines.append(f"  max head height  {_cm(s['max_head_height_m'])}{top}")
     if s["top_height_m"] is not None:
         when = "never" if s["top_time_s"] is None else f"first at {s['top_time_s']:.2f} s"
-        lines.append(f"  over the top     {when}")
+        which = "" if s["exit_top_m"] == s["top_height_m"] else \
+            f" (the top the head leaves by the far edge, {_cm(s['exit_top_m'])})"
+        lines.append(f"  over the top     {when}{which}")
     if s["summit_height_m"] is not None:
         when = "never" if s["summit_time_s"] is None else f"at {s['summit_time_s']:.2f} s"
         lines.append(f"  over the summit  {when} (the settled heap's top layer, "

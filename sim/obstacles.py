@@ -110,9 +110,14 @@ class ObstacleInfo:
         ``half_width`` of the centre line and at least its top's height above the ground
         (a point there that high is above the top, not in the obstacle)."""
         near = self.near_x if self.last_near_x is None else self.last_near_x
-        top = self.top_height if self.last_top is None else self.last_top
         x, y, z = point[0], point[1], point[2]
-        return near <= x <= self.far_x and abs(y) <= self.half_width and z >= top
+        return near <= x <= self.far_x and abs(y) <= self.half_width and z >= self.exit_top
+
+    @property
+    def exit_top(self) -> float:
+        """Height of the top the head leaves by ``far_x`` (``last_top``, else
+        ``top_height``), m."""
+        return self.top_height if self.last_top is None else self.last_top
 
     @property
     def names(self) -> list[str]:

@@ -135,6 +135,8 @@ class TrialResult:
     top_time: float | None = None
     """When the head joint first went over the obstacle's top (for two boxes, the second's;
     :meth:`sim.obstacles.ObstacleInfo.over_top`), s (None: never, or flat ground)."""
+    exit_top: float | None = None
+    """Height of that top, m (:attr:`sim.obstacles.ObstacleInfo.exit_top`; None: flat ground)."""
 
     @property
     def success(self) -> bool:
@@ -337,7 +339,8 @@ class TrialWorld:
                            versions=versions(),
                            half_width=self.half_width, summit_time=self.summit_time,
                            summit_height=None if self.summit is None else self.summit.height,
-                           top_time=self.top_time)
+                           top_time=self.top_time,
+                           exit_top=None if self._info is None else self._info.exit_top)
 
 
 def run_trial(config: TrialConfig, observer=None, *, through: bool = False, controller=None) -> TrialResult:
