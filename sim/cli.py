@@ -86,7 +86,9 @@ def add_sim_parser(subparsers) -> argparse.ArgumentParser:
                                           subsequent_indent=" " * 16, break_on_hyphens=False)
                             for name, text in CONTROLLERS.items())
     from .outcomes import OUTCOMES
-    outcomes = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:9} ", subsequent_indent=" " * 12)
+    width = max(map(len, OUTCOMES)) + 1
+    outcomes = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:{width}} ",
+                                        subsequent_indent=" " * (width + 3))
                          for name, text in OUTCOMES.items())
     from .scenarios import SCENARIOS
     scenarios = "\n".join(textwrap.fill(f"{sc.description} [{sc.paper}]", 88,
