@@ -227,7 +227,8 @@ class TrialWorld:
         self.far_x = None if info is None else info.far_x
         self.top_height = None if info is None else info.top_height
         self.half_width = None if info is None else info.half_width
-        self._info = info
+        self.info = info
+        """The obstacle's :class:`sim.obstacles.ObstacleInfo` (None: flat ground)."""
         self._head_site = model.site("head_joint").id
         self._segments = np.array([model.body(f"segment_{k}").id for k in range(1, design.n_segments + 1)],
                                   dtype=np.intp)
@@ -271,7 +272,7 @@ class TrialWorld:
         head = self._heads[k]
         if self.summit is not None and self.summit_time is None and self.summit.under(data, head) is not None:
             self.summit_time = data.time
-        if self.top_time is None and self._info is not None and self._info.over_top(head):
+        if self.top_time is None and self.info is not None and self.info.over_top(head):
             self.top_time = data.time
         if health:
             self.outcome, self.reason = "diverged", _divergence_reason(health, self._warnings)
@@ -340,7 +341,7 @@ class TrialWorld:
                            half_width=self.half_width, summit_time=self.summit_time,
                            summit_height=None if self.summit is None else self.summit.height,
                            top_time=self.top_time,
-                           exit_top=None if self._info is None else self._info.exit_top)
+                           exit_top=None if self.info is None else self.info.exit_top)
 
 
 def run_trial(config: TrialConfig, observer=None, *, through: bool = False, controller=None) -> TrialResult:

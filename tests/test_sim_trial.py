@@ -175,40 +175,38 @@ def test_a_settled_pile_sleeps_but_the_robot_never_does(paper):
     assert data.body_awake[root] and data.nbody_awake < model.nbody - 1    # pieces asleep
 
 
+def _move_robot(world, dx, dy, dz=0.0):
+    """Shift the whole robot (its root's free joint, not a pile piece's) by (dx, dy, dz),
+    m, recompute positions, and return the head joint's new position."""
+    import mujoco
+    model, data = world.model, world.data
+    root = model.body("segment_1").jntadr[0]
+    assert model.jnt_type[root] == mujoco.mjtJoint.mjJNT_FREE
+    adr = model.jnt_qposadr[root]
+    data.qpos[adr:adr + 3] += (dx, dy, dz)
+    mujoco.mj_forward(model, data)
+    return data.site_xpos[model.site("head_joint").id].copy()
+
+
+def _head(world):
+    return world.data.site_xpos[world.model.site("head_joint").id].copy()
+
+
 @pytest.mark.parametrize("ahead, sideways, outcome", [(1.2, 0.0, "success"), (0.05, 1.5, "detour")])
 def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, ahead, sideways, outcome):
     """A robot that walks around the box (its head past the far edge but outside the box's
     width) is a detour, not a climb. The robot is moved there, whole, and stepped once."""
-    import mujoco
-
     from sim.obstacles import Box
     from sim.trial import TrialWorld
     world = TrialWorld(TrialConfig(paper, Box(height=0.15, width=1.2), controller="open-loop", cycles=1))
-    model, data = world.model, world.data
     assert world.half_width == pytest.approx(0.6)
-    root = int(np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
-    adr = model.jnt_qposadr[root]
-    head = data.site_xpos[model.site("head_joint").id]
-    data.qpos[adr] += world.far_x + ahead - head[0]
-    data.qpos[adr + 1] += sideways                         # m; the box spans y = +-0.6 m
-    mujoco.mj_forward(model, data)
+    _move_robot(world, world.far_x + ahead - _head(world)[0], sideways)   # the box spans y = +-0.6 m
     assert world.step()                                     # the trial ends at once
     result = world.result(log=None)
     assert result.outcome == outcome
     assert result.head_past_far_edge() is (outcome == "success")
     if outcome == "detour":
         assert "beside the obstacle" in result.reason and result.time_to_success is None
-
-
-def _move_robot(world, dx, dy, dz=0.0):
-    """Shift the whole robot by (dx, dy, dz), m, and recompute positions."""
-    import mujoco
-    model, data = world.model, world.data
-    root = int(np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)[0])
-    adr = model.jnt_qposadr[root]
-    data.qpos[adr:adr + 3] += (dx, dy, dz)
-    mujoco.mj_forward(model, data)
-    return data.site_xpos[model.site("head_joint").id]
 
 
 @pytest.mark.parametrize("onto, outcome", [("first", "detour"), ("second", "side-exit")])
@@ -220,13 +218,12 @@ def test_a_head_that_was_over_the_last_top_and_leaves_it_by_a_side_is_a_side_exi
     from sim.obstacles import TwoBoxes
     from sim.trial import TrialWorld
     world = TrialWorld(TrialConfig(paper, TwoBoxes(), controller="open-loop", cycles=1))
-    box = world._info.details["boxes"][0 if onto == "first" else 1]
-    head = world.data.site_xpos[world.model.site("head_joint").id].copy()
+    box = world.info.details["boxes"][0 if onto == "first" else 1]
+    head = _head(world)
     _move_robot(world, (box["near_x"] + box["far_x"]) / 2 - head[0], 0.0, box["height"] + 0.1 - head[2])
     assert not world.step()
     assert (world.top_time is not None) is (onto == "second")
-    head = world.data.site_xpos[world.model.site("head_joint").id].copy()
-    _move_robot(world, world.far_x + 0.05 - head[0], 1.5)
+    _move_robot(world, world.far_x + 0.05 - _head(world)[0], 1.5)
     assert world.step()
     result = world.result(log=None)
     assert result.outcome == outcome and not result.head_past_far_edge()
@@ -237,20 +234,14 @@ def test_a_head_that_was_over_the_last_top_and_leaves_it_by_a_side_is_a_side_exi
 def test_the_summit_time_is_when_the_head_first_goes_over_the_piles_top_layer(paper):
     """The robot, lifted whole above the settled pile with its head joint over a bridge of
     the top layer, is over the summit after one tick; at the start it is not."""
-    import mujoco
-
     from sim.obstacles import CylinderPile
     from sim.trial import TrialWorld
     world = TrialWorld(TrialConfig(paper, CylinderPile(), cycles=1))
-    model, data = world.model, world.data
+    data = world.data
     assert world.summit.height == pytest.approx(0.18, abs=0.005)
     assert not world.step() and world.summit_time is None          # 5 cm before the pile
-    piece = data.geom_xpos[world.summit.geoms[0]]
-    adr = model.jnt_qposadr[model.body("segment_1").jntadr[0]]
-    assert model.jnt_type[model.body("segment_1").jntadr[0]] == mujoco.mjtJoint.mjJNT_FREE
-    head = data.site_xpos[model.site("head_joint").id]
-    data.qpos[adr:adr + 3] += [piece[0] - head[0], piece[1] - head[1], world.summit.height + 0.05]
-    mujoco.mj_forward(model, data)
+    piece, head = data.geom_xpos[world.summit.geoms[0]], _head(world)
+    _move_robot(world, piece[0] - head[0], piece[1] - head[1], world.summit.height + 0.05)
     world.step()
     result = world.result(log=None)
     assert result.reached_summit() and result.summit_time == pytest.approx(data.time)
