@@ -383,7 +383,7 @@ def _format(s: dict) -> str:
         lines.insert(1, f"  scenario         {s['scenario']} (the paper: {s['paper']}), mu {s['mu']:.3f}")
     top = f" (obstacle top {_cm(s['top_height_m'])})" if s["top_height_m"] is not None else ""
     lines.append(f"  max head height  {_cm(s['max_head_height_m'])}{top}")
-    if s["top_height_m"] is not None:
+    if s["top_height_m"] is not None and s["summit_height_m"] is None:     # a heap: its summit, below
         when = "never" if s["top_time_s"] is None else f"first at {s['top_time_s']:.2f} s"
         which = "" if s["exit_top_m"] == s["top_height_m"] else \
             f" (the top the head leaves by the far edge, {_cm(s['exit_top_m'])})"

@@ -13,7 +13,7 @@ centre line). Outcomes:
   failure to climb, with the reason saying where the head passed);
 * ``"side-exit"``: the head passed the far edge beside the obstacle after it had been
   over its top (:meth:`sim.obstacles.ObstacleInfo.over_top`; for two boxes, the
-  second's): the robot climbed on, turned, and left the top by a side (a failure too: the
+  second's; on a loose heap, its summit): the robot climbed on, turned, and left the top by a side (a failure too: the
   head did not pass the far side; the trial ends there);
 * ``"stuck"``: no success, and the robot's centre advanced less than
   :data:`~sim.outcomes.STUCK_ADVANCE` per gait cycle over the last
@@ -134,9 +134,11 @@ class TrialResult:
     """When the head joint first went over the heap's summit, s (None: never, or no heap)."""
     top_time: float | None = None
     """When the head joint first went over the obstacle's top (for two boxes, the second's;
-    :meth:`sim.obstacles.ObstacleInfo.over_top`), s (None: never, or flat ground)."""
+    :meth:`sim.obstacles.ObstacleInfo.over_top`; on a loose heap, its summit: ``summit_time``),
+    s (None: never, or flat ground)."""
     exit_top: float | None = None
-    """Height of that top, m (:attr:`sim.obstacles.ObstacleInfo.exit_top`; None: flat ground)."""
+    """Height of that top, m (:attr:`sim.obstacles.ObstacleInfo.exit_top`; on a loose heap,
+    ``summit_height``; None: flat ground)."""
 
     @property
     def success(self) -> bool:
@@ -270,9 +272,10 @@ class TrialWorld:
         health = record_tick(k, data.time, self._times, self._heads, self._centres, *self._record_args)
         self._n = k + 1
         head = self._heads[k]
-        if self.summit is not None and self.summit_time is None and self.summit.under(data, head) is not None:
-            self.summit_time = data.time
-        if self.top_time is None and self.info is not None and self.info.over_top(head):
+        if self.summit is not None:               # a loose heap's top is its settled summit
+            if self.summit_time is None and self.summit.under(data, head) is not None:
+                self.summit_time = self.top_time = data.time
+        elif self.top_time is None and self.info is not None and self.info.over_top(head):
             self.top_time = data.time
         if health:
             self.outcome, self.reason = "diverged", _divergence_reason(health, self._warnings)
@@ -341,7 +344,8 @@ class TrialWorld:
                            half_width=self.half_width, summit_time=self.summit_time,
                            summit_height=None if self.summit is None else self.summit.height,
                            top_time=self.top_time,
-                           exit_top=None if self.info is None else self.info.exit_top)
+                           exit_top=None if self.info is None else
+                           self.info.exit_top if self.summit is None else self.summit.height)
 
 
 def run_trial(config: TrialConfig, observer=None, *, through: bool = False, controller=None) -> TrialResult:

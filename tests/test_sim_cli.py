@@ -105,6 +105,7 @@ def test_obstacle_height_and_kinds(capsys):
     assert pile["summit_height_m"] == pytest.approx(0.18, abs=0.005) and s["summit_height_m"] is None
     code, text, _ = run(capsys, "sim", "--obstacle", "pile", "--cycles", "0.1")
     assert code == 0 and "over the summit  never (the settled heap's top layer, 17.9" in text
+    assert "over the top" not in text                             # a heap's top is its summit
     two = _sim_json(capsys, "--obstacle", "two-boxes", "--cycles", "0.1")
     assert two["top_time_s"] is None and (two["top_height_m"], two["exit_top_m"]) == (0.15, 0.13)
     code, text, _ = run(capsys, "sim", "--obstacle", "two-boxes", "--cycles", "0.1")

@@ -246,6 +246,7 @@ def test_the_summit_time_is_when_the_head_first_goes_over_the_piles_top_layer(pa
     result = world.result(log=None)
     assert result.reached_summit() and result.summit_time == pytest.approx(data.time)
     assert result.summit_height == world.summit.height
+    assert (result.top_time, result.exit_top) == (result.summit_time, result.summit_height)  # the heap's top
     flat = TrialWorld(TrialConfig(paper, None, cycles=0.1))
     assert flat.summit is None and flat.result(log=None).summit_height is None
 
