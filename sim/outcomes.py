@@ -21,8 +21,9 @@ OUTCOMES = {
     "detour": "the head passed the far edge beside the obstacle, never having been over its top: the "
               "robot walked around it, a failure to climb; the trial stops there",
     "side-exit": "the head passed the far edge beside the obstacle after having been over its top (for "
-                 "two boxes, the second's; on the pile, its settled summit): the robot climbed on, turned and left the top by a side, a "
-                 "failure (the head did not pass the far side); the trial stops there",
+                 "two boxes, the second's; on the pile, its settled summit): the robot climbed on, turned "
+                 "and left the top by a side, a failure (the head did not pass the far side); the trial "
+                 "stops there",
     "stuck": f"no success, and the robot's centre advanced less than {100 * STUCK_ADVANCE:g} cm per gait "
              f"cycle over the last {STUCK_CYCLES} cycles (cycle means: swaying in place is not progress)",
     "timeout": "no success, but still advancing at the end",

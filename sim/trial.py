@@ -13,8 +13,8 @@ centre line). Outcomes:
   failure to climb, with the reason saying where the head passed);
 * ``"side-exit"``: the head passed the far edge beside the obstacle after it had been
   over its top (:meth:`sim.obstacles.ObstacleInfo.over_top`; for two boxes, the
-  second's; on a loose heap, its summit): the robot climbed on, turned, and left the top by a side (a failure too: the
-  head did not pass the far side; the trial ends there);
+  second's; on a loose heap, its summit): the robot climbed on, turned, and left the top
+  by a side (a failure too: the head did not pass the far side; the trial ends there);
 * ``"stuck"``: no success, and the robot's centre advanced less than
   :data:`~sim.outcomes.STUCK_ADVANCE` per gait cycle over the last
   :data:`~sim.outcomes.STUCK_CYCLES` cycles (:func:`sim.outcomes.net_advance`: cycle
@@ -256,6 +256,9 @@ class TrialWorld:
             data.time = 0.0
         mujoco.mj_forward(model, data)
         self.summit = Summit.of_cylinders(model, data, info.heap) if info is not None and info.heap else None
+        self.exit_top = None if info is None else info.exit_top if self.summit is None else self.summit.height
+        """Height of the top a side exit needs the head to have been over, m (see
+        :attr:`TrialResult.exit_top`; None: flat ground)."""
         # compile (or load) the per-tick kernel now, not inside the first tick (the HIL
         # emulator answers the bus from within it); row 0 is written again by the first tick
         record_tick(0, data.time, self._times, self._heads, self._centres, *self._record_args)
@@ -344,8 +347,7 @@ class TrialWorld:
                            half_width=self.half_width, summit_time=self.summit_time,
                            summit_height=None if self.summit is None else self.summit.height,
                            top_time=self.top_time,
-                           exit_top=None if self.info is None else
-                           self.info.exit_top if self.summit is None else self.summit.height)
+                           exit_top=self.exit_top)
 
 
 def run_trial(config: TrialConfig, observer=None, *, through: bool = False, controller=None) -> TrialResult:

@@ -177,7 +177,7 @@ def test_a_settled_pile_sleeps_but_the_robot_never_does(paper):
 
 def _move_robot(world, dx, dy, dz=0.0):
     """Shift the whole robot (its root's free joint, not a pile piece's) by (dx, dy, dz),
-    m, recompute positions, and return the head joint's new position."""
+    m, and recompute positions."""
     import mujoco
     model, data = world.model, world.data
     root = model.body("segment_1").jntadr[0]
@@ -185,7 +185,6 @@ def _move_robot(world, dx, dy, dz=0.0):
     adr = model.jnt_qposadr[root]
     data.qpos[adr:adr + 3] += (dx, dy, dz)
     mujoco.mj_forward(model, data)
-    return data.site_xpos[model.site("head_joint").id].copy()
 
 
 def _head(world):
