@@ -77,8 +77,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     draws = [int(d) for d in args.draws.split(",")]
 
-    import matplotlib
-    matplotlib.use("Agg")
+    from sim.plots import save              # first: it sets the Agg backend
     import matplotlib.pyplot as plt
     shots = [snapshot(d, args.after, args.trials) for d in draws]
     print("| draw | outcome | time | head joint up | segment 2 pitch | head pitch | joint 2 torque |")
@@ -93,9 +92,7 @@ def main(argv=None) -> None:
         ax.set_title(f"draw {d} ({s['outcome']}), {s['time']:.1f} s: head joint {100 * s['head_z']:.0f} cm up, "
                      f"segment 2 at {s['pitch_2']:+.0f} deg, head at {s['pitch_1']:+.0f} deg", fontsize=9)
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(args.out, dpi=100)
-    print(f"wrote {args.out}")
+    print(f"wrote {save(fig, args.out, dpi=100)}")
 
 
 if __name__ == "__main__":
