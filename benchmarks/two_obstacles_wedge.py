@@ -32,10 +32,10 @@ def _pitch_deg(data, body: str) -> float:
     return math.degrees(math.asin(float(np.clip(data.body(body).xmat[6], -1.0, 1.0))))
 
 
-def snapshot(draw: int, after: float, trials: int) -> dict:
-    """Run one draw; return its outcome, the picture and the front's posture at the moment."""
+def snapshot(config, after: float) -> dict:
+    """Run one draw's trial ``config``; return its outcome, the picture and the front's
+    posture at the moment."""
     import mujoco
-    config = reproduction_configs("two-obstacles", trials=trials, feedback="feedback-sim")[draw]
     state: dict = {}
 
     def observe(model, data):
@@ -60,7 +60,7 @@ def snapshot(draw: int, after: float, trials: int) -> dict:
 
     result = run_trial(config, observe)
     if "image" not in state:
-        raise SystemExit(f"draw {draw}: the head joint never spent {after:g} s past x = {IN_GAP_X} m "
+        raise SystemExit(f"draw {config.seed}: the head joint never spent {after:g} s past x = {IN_GAP_X} m "
                          f"({result.outcome})")
     state["outcome"] = result.outcome
     state["renderer"].close()
@@ -79,7 +79,8 @@ def main(argv=None) -> None:
 
     from sim.plots import save              # first: it sets the Agg backend
     import matplotlib.pyplot as plt
-    shots = [snapshot(d, args.after, args.trials) for d in draws]
+    configs = reproduction_configs("two-obstacles", trials=args.trials, feedback="feedback-sim")
+    shots = [snapshot(configs[d], args.after) for d in draws]
     print("| draw | outcome | time | head joint up | segment 2 pitch | head pitch | joint 2 torque |")
     print("|---|---|---|---|---|---|---|")
     for d, s in zip(draws, shots):
