@@ -58,12 +58,15 @@ def snapshot(config, after: float) -> dict:
                      pitch_1=_pitch_deg(data, "segment_1"),
                      torque_2=float(data.actuator("body_pitch_2").force[0]))
 
-    result = run_trial(config, observe)
+    try:
+        result = run_trial(config, observe)
+    finally:
+        if "renderer" in state:
+            state["renderer"].close()
     if "image" not in state:
         raise SystemExit(f"draw {config.seed}: the head joint never spent {after:g} s past x = {IN_GAP_X} m "
                          f"({result.outcome})")
     state["outcome"] = result.outcome
-    state["renderer"].close()
     return state
 
 
@@ -75,7 +78,12 @@ def main(argv=None) -> None:
     parser.add_argument("--trials", type=int, default=240, help="the reproduction's --trials (default 240)")
     parser.add_argument("--out", type=Path, default=Path("two_obstacles_wedge.png"))
     args = parser.parse_args(argv)
-    draws = [int(d) for d in args.draws.split(",")]
+    try:
+        draws = [int(d) for d in args.draws.split(",")]
+    except ValueError:
+        parser.error(f"--draws must be comma-separated integers, got {args.draws!r}")
+    if bad := [d for d in draws if not 0 <= d < args.trials]:
+        parser.error(f"--draws {bad} out of range: the reproduction's draws are 0 to {args.trials - 1} (--trials)")
 
     from sim.plots import save              # first: it sets the Agg backend
     import matplotlib.pyplot as plt
