@@ -20,7 +20,7 @@ import numpy as np
 
 from sim.reproduce import reproduction_configs
 from sim.trial import run_trial
-from sim.video import make_renderer
+from sim.video import VideoError, make_renderer
 
 IN_GAP_X = 0.70
 """Head-joint x, m, past which the front is over the gap's second half."""
@@ -88,7 +88,10 @@ def main(argv=None) -> None:
     from sim.plots import save              # first: it sets the Agg backend
     import matplotlib.pyplot as plt
     configs = reproduction_configs("two-obstacles", trials=args.trials, feedback="feedback-sim")
-    shots = [snapshot(configs[d], args.after) for d in draws]
+    try:
+        shots = [snapshot(configs[d], args.after) for d in draws]
+    except VideoError as exc:
+        raise SystemExit(f"two_obstacles_wedge: {exc}") from None
     print("| draw | outcome | time | head joint up | segment 2 pitch | head pitch | joint 2 torque |")
     print("|---|---|---|---|---|---|---|")
     for d, s in zip(draws, shots):
