@@ -244,17 +244,20 @@ class ServoBus:
         or is corrupt (a noisy cable, a busy host); other results return at once."""
         for attempt in range(self.attempts):
             if attempt:
-                # The failed try's reply may still be on its way. The SDK clears the input
-                # before it sends, but a reply that lands after that would answer the retry:
-                # a write's status read as a READ's data (same ID, the SDK checks no
-                # length). Wait out a late reply, then drop it.
-                time.sleep(_DRAIN_S + 2e-3 * self.config.bus.latency_timer_ms)
-                self._call(self.port.clearPort)
+                self.drain()
             out = self._call(fn, *args)
             result = out[1] if isinstance(out, tuple) and len(out) == 3 else out[0]
             if result not in (_RX_TIMEOUT, _RX_CORRUPT):
                 return out
         return out
+
+    def drain(self) -> None:
+        """Wait out a late reply to a failed transaction, then drop what came in. The SDK
+        clears the input before it sends, but a reply that lands after that would answer
+        the next transaction: a write's status read as a READ's data (same ID, the SDK
+        checks no length), or the last tick's positions as this tick's."""
+        time.sleep(_DRAIN_S + 2e-3 * self.config.bus.latency_timer_ms)
+        self._call(self.port.clearPort)
 
     def ping(self, dxl_id: int) -> PingResult:
         model, result, error = self._retry(self.ph.ping, self.port, dxl_id)
@@ -442,8 +445,9 @@ class ServoBus:
     # ------------------------------------------------------------ safety
     def torque_off_all(self) -> tuple[bool, str]:
         """Torque off every servo: one SYNC_WRITE (needs no reply, so it works while
-        replies are lost or corrupt), then a WRITE per servo to confirm. Returns
-        (confirmed for every servo, message). Never raises."""
+        replies are lost or corrupt), then a WRITE per servo to confirm, tried up to
+        :attr:`attempts` times (a reply lost to a busy host or a noisy cable is not a
+        servo left on). Returns (confirmed for every servo, message). Never raises."""
         if self.port is None:
             return False, "port not open"
         sdk = _sdk()
@@ -461,7 +465,7 @@ class ServoBus:
         unconfirmed = []
         for i in self.ids:
             try:
-                result, error = self._call(self.ph.write1ByteTxRx, self.port, i, ADDR["torque_enable"], 0)
+                result, error = self._retry(self.ph.write1ByteTxRx, self.port, i, ADDR["torque_enable"], 0)
             except Exception:   # noqa: BLE001
                 result = -1
             if result != 0:

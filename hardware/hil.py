@@ -257,20 +257,29 @@ def run_reference_trial(robot: RobotConfig, trial) -> HilResult:
                      physics.steps)
 
 
-LOCKSTEP_TIMEOUT_MS = 1000.0
+LOCKSTEP_TIMEOUT_MS = 5000.0
 """Safety timeouts in lock-step HIL, ms: the wall clock does not move the simulation, so
-a host or emulator slowed by other load must not hold (and so change) the trial."""
-LOCKSTEP_LATENCY_TIMER_MS = 50.0
+a host or emulator slowed by other load must not hold (and so change) the trial; a
+stopped emulator still ends it within seconds."""
+LOCKSTEP_LATENCY_TIMER_MS = 100.0
+"""SDK latency timer in lock-step HIL, ms: a reply timeout of about 0.2 s. A reply later
+than that (an emulator stalled by other load) is read again (:class:`HardwarePlant`)."""
 
 
 def lockstep_config(robot: RobotConfig, rate: float, overload_check: bool = False) -> RobotConfig:
     """``robot`` for a lock-step HIL run: control rate ``rate``, the timeouts widened
     (:data:`LOCKSTEP_TIMEOUT_MS`, SDK latency timer :data:`LOCKSTEP_LATENCY_TIMER_MS`),
-    the overload check off unless ``overload_check``."""
+    the servos' Bus Watchdog off, the overload check off unless ``overload_check``.
+
+    The watchdog is a wall-clock stop: a host paused for longer than ``bus_watchdog_ms``
+    (80 ms in the example; a loaded machine, a re-read) would have every servo refuse its
+    goals from then on, and the simulation, which steps on accepted goals, would stand
+    still while the host ticks on. In lock-step a silent host stops the simulation
+    anyway."""
     import dataclasses
     loop = dataclasses.replace(robot.loop, rate_hz=float(rate), sensor_timeout_ms=LOCKSTEP_TIMEOUT_MS,
                                bus_timeout_ms=LOCKSTEP_TIMEOUT_MS, hold_ms=LOCKSTEP_TIMEOUT_MS)
     if not overload_check:
         loop = dataclasses.replace(loop, overload_percent=math.inf)
-    bus = dataclasses.replace(robot.bus, latency_timer_ms=LOCKSTEP_LATENCY_TIMER_MS)
+    bus = dataclasses.replace(robot.bus, latency_timer_ms=LOCKSTEP_LATENCY_TIMER_MS, bus_watchdog_ms=0)
     return robot.replace(loop=loop, bus=bus)

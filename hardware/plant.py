@@ -12,6 +12,7 @@ phase is ``2 pi time / gait period``.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -31,9 +32,12 @@ class HardwarePlant:
     """``read()`` -> :class:`SensorFrame`; ``write(targets)`` -> one SYNC_WRITE.
 
     ``board`` may be None (no sensor board: FSR 0, electrodes
-    :data:`NO_BOARD_CAPACITANCE`). ``lockstep``: every read waits (up to
-    ``sensor_timeout``) for a board frame newer than the last one (the HIL mode, where
-    the board sends one frame per simulated state)."""
+    :data:`NO_BOARD_CAPACITANCE`). ``lockstep`` is the HIL mode, where the simulation
+    steps on each goal write and the board sends one frame per group read: a failed
+    group read is read again (the state waits for the host), and every read waits, up
+    to ``sensor_timeout`` in all, for the board frame of the state it read (board time
+    past the last written state's). A host slowed by other load then sees exactly the
+    states a fast one sees."""
 
     def __init__(self, config: RobotConfig, bus: ServoBus, board=None, *, lockstep: bool = False):
         self.config = config
@@ -54,6 +58,10 @@ class HardwarePlant:
         self.clamped = 0
         """Commands clamped to a joint limit so far (joint-ticks)."""
         self.bus_seconds = 0.0
+        self.rereads = 0
+        """Lock-step group reads read again after a failure (a late or lost reply)."""
+        self._frame_time: int | None = None      # board time (us) of the frame last read
+        self._stepped_from: int | None = None    # ... when the last goals were written
 
     # ------------------------------------------------------------ conversions
     def angles(self, ticks: np.ndarray) -> np.ndarray:
@@ -89,28 +97,61 @@ class HardwarePlant:
         return fsr, cap
 
     def read(self) -> SensorFrame:
-        if self.lockstep and self.board is not None:
-            self.board.poll()            # drain: the frame of this tick comes after the bus read
-        state = self.bus.read_state()
-        self.last_state = state
-        self.bus_seconds += state.seconds
-        if self.board is not None:
-            if self.lockstep:
-                self.board.wait_new(self.config.loop.sensor_timeout_ms / 1000.0)
-            else:
+        if self.lockstep:
+            state = self._read_lockstep()
+        else:
+            state = self._read_bus()
+            if self.board is not None:
                 self.board.poll()
         fsr, cap = self.counts()
         t = self.time
         return SensorFrame(t, 2.0 * math.pi * t / self._period, self.angles(state.position), fsr, cap)
 
+    def _read_bus(self) -> BusState:
+        state = self.bus.read_state()
+        self.last_state = state
+        self.bus_seconds += state.seconds
+        return state
+
+    def _read_lockstep(self) -> BusState:
+        deadline = time.monotonic() + self.config.loop.sensor_timeout_ms / 1000.0
+        b = self.board
+        if b is not None:
+            b.poll()                     # drain: the frame of this state comes after the bus read
+            count = b.stats.frames
+        state = self._read_bus()
+        reread = False
+        while not state.ok and time.monotonic() < deadline:
+            # the simulation steps only on the next goal write: a re-read reads the same state
+            self.bus.drain()
+            state = self._read_bus()
+            self.rereads += 1
+            reread = True
+        if reread and state.ok:
+            self.bus.drain()             # that may have been the late reply: the re-read's is to come
+        if b is not None:
+            while True:
+                f = b.latest
+                if b.stats.frames != count and f is not None and (
+                        self._stepped_from is None or 0 < (f.board_time_us - self._stepped_from) & 0xFFFFFFFF < 1 << 31):
+                    self._frame_time, self._stepped_from = f.board_time_us, None
+                    break
+                if not b.wait_new(max(0.0, deadline - time.monotonic())):
+                    break                # the safety monitor sees the frame's age
+        return state
+
     def write(self, targets: JointTargets) -> np.ndarray:
         ticks = self.ticks(targets.positions)
         self.last_ticks = ticks
-        self.bus.write_goals(ticks)
+        self._send(ticks)
         return ticks
+
+    def _send(self, ticks: np.ndarray) -> None:
+        self._stepped_from = self._frame_time    # lock-step: these goals step the simulation
+        self.bus.write_goals(ticks)
 
     def hold(self) -> None:
         """Re-send the last goals (position held, the servos' bus watchdog fed)."""
         if self.last_ticks is None:
             self.last_ticks = np.clip(self.bus.last_position, self._lo, self._hi)
-        self.bus.write_goals(self.last_ticks)
+        self._send(self.last_ticks)

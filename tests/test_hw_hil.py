@@ -62,6 +62,32 @@ def test_short_hil_trial_equals_the_protocol_free_reference(config, short):
     assert hil.outcome == ref.outcome
 
 
+def test_a_stalling_emulator_does_not_change_the_hil_trial(config, monkeypatch):
+    # The emulator stops for 0.3 s after every 100th step: longer than the SDK's reply
+    # timeout (0.2 s in lock-step) and the servos' 80 ms Bus Watchdog. The host reads
+    # again, waits for the frame of the new state, and the trial is the reference's.
+    import time
+
+    from hardware import hil
+    step = hil.SimPhysics.step
+
+    def stalling(self, goals):
+        step(self, goals)
+        if self.steps % 100 == 0:
+            time.sleep(0.3)
+
+    monkeypatch.setattr(hil.SimPhysics, "step", stalling)
+    trial = TrialConfig(preset("paper"), parse_obstacle("box:0.15"), cycles=1.0, start_offset=0.02)
+    stalled = run_hil_trial(config, trial)
+    monkeypatch.undo()
+    reads = stalled.emulator.bus.counts["FAST_SYNC_READ"]
+    assert reads > stalled.loop.ticks + 1 + 2, "no read timed out: the test shows nothing"
+    assert stalled.loop.end == "completed" and not stalled.loop.events
+    ref = run_reference_trial(config, trial)
+    assert stalled.steps == ref.steps == 300
+    _same_run(stalled.loop, ref.loop)
+
+
 def test_short_hil_trial_tracks_the_direct_simulation(short):
     trial, hil, _ = short
     direct = run_trial(trial)
@@ -113,8 +139,9 @@ def test_full_hil_climb_of_a_15_cm_box(config):
     direct = run_trial(FULL)
     hil = run_hil_trial(config, FULL)
     assert direct.outcome == "success"
-    assert hil.outcome == direct.outcome
-    assert hil.loop.end == "stopped" and hil.loop.torque_off is True
+    assert hil.loop.end == "stopped", (hil.loop.message, hil.loop.events)
+    assert hil.outcome == direct.outcome, (hil.reason, hil.steps, hil.loop.ticks)
+    assert hil.loop.torque_off is True
     assert hil.far_x == direct.far_x and hil.series["head"][-1, 0] > hil.far_x
     ref = run_reference_trial(config, FULL)
     _same_run(hil.loop, ref.loop)
