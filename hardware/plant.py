@@ -120,25 +120,30 @@ class HardwarePlant:
             b.poll()                     # drain: the frame of this state comes after the bus read
             count = b.stats.frames
         state = self._read_bus()
-        reread = False
+        first_try = self.rereads
         while not state.ok and time.monotonic() < deadline:
             # the simulation steps only on the next goal write: a re-read reads the same state
             self.bus.drain()
             state = self._read_bus()
             self.rereads += 1
-            reread = True
-        if reread and state.ok:
+        if state.ok and self.rereads != first_try:
             self.bus.drain()             # that may have been the late reply: the re-read's is to come
         if b is not None:
-            while True:
-                f = b.latest
-                if b.stats.frames != count and f is not None and (
-                        self._stepped_from is None or 0 < (f.board_time_us - self._stepped_from) & 0xFFFFFFFF < 1 << 31):
-                    self._frame_time, self._stepped_from = f.board_time_us, None
-                    break
-                if not b.wait_new(max(0.0, deadline - time.monotonic())):
-                    break                # the safety monitor sees the frame's age
+            self._wait_for_frame(count, deadline)
         return state
+
+    def _wait_for_frame(self, count: int, deadline: float) -> None:
+        """Until a frame after the ``count``-th, of a state after the last goal write,
+        has arrived, or ``deadline`` (the safety monitor then sees the frame's age)."""
+        b = self.board
+        while True:
+            f = b.latest
+            if b.stats.frames != count and f is not None and (
+                    self._stepped_from is None or 0 < (f.board_time_us - self._stepped_from) & 0xFFFFFFFF < 1 << 31):
+                self._frame_time, self._stepped_from = f.board_time_us, None
+                return
+            if not b.wait_new(max(0.0, deadline - time.monotonic())):
+                return
 
     def write(self, targets: JointTargets) -> np.ndarray:
         ticks = self.ticks(targets.positions)
