@@ -58,10 +58,7 @@ class HardwarePlant:
         self.clamped = 0
         """Commands clamped to a joint limit so far (joint-ticks)."""
         self.bus_seconds = 0.0
-        self.rereads = 0
-        """Lock-step group reads read again after a failure (a late or lost reply)."""
-        self._frame_time: int | None = None      # board time (us) of the frame last read
-        self._stepped_from: int | None = None    # ... when the last goals were written
+        self._stepped_from: int | None = None    # board time (us) of the state the last goals moved on
 
     # ------------------------------------------------------------ conversions
     def angles(self, ticks: np.ndarray) -> np.ndarray:
@@ -120,13 +117,13 @@ class HardwarePlant:
             b.poll()                     # drain: the frame of this state comes after the bus read
             count = b.stats.frames
         state = self._read_bus()
-        first_try = self.rereads
+        reread = False
         while not state.ok and time.monotonic() < deadline:
             # the simulation steps only on the next goal write: a re-read reads the same state
             self.bus.drain()
             state = self._read_bus()
-            self.rereads += 1
-        if state.ok and self.rereads != first_try:
+            reread = True
+        if state.ok and reread:
             self.bus.drain()             # that may have been the late reply: the re-read's is to come
         if b is not None:
             self._wait_for_frame(count, deadline)
@@ -140,7 +137,7 @@ class HardwarePlant:
             f = b.latest
             if b.stats.frames != count and f is not None and (
                     self._stepped_from is None or 0 < (f.board_time_us - self._stepped_from) & 0xFFFFFFFF < 1 << 31):
-                self._frame_time, self._stepped_from = f.board_time_us, None
+                self._stepped_from = None
                 return
             if not b.wait_new(max(0.0, deadline - time.monotonic())):
                 return
@@ -152,7 +149,8 @@ class HardwarePlant:
         return ticks
 
     def _send(self, ticks: np.ndarray) -> None:
-        self._stepped_from = self._frame_time    # lock-step: these goals step the simulation
+        f = self.board.latest if self.board is not None else None
+        self._stepped_from = f.board_time_us if f is not None else None   # lock-step: these goals step it
         self.bus.write_goals(ticks)
 
     def hold(self) -> None:

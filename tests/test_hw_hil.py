@@ -80,8 +80,10 @@ def test_a_stalling_emulator_does_not_change_the_hil_trial(config, monkeypatch):
     trial = TrialConfig(preset("paper"), parse_obstacle("box:0.15"), cycles=1.0, start_offset=0.02)
     stalled = run_hil_trial(config, trial)
     monkeypatch.undo()
+    # unstalled, the host reads ticks + 2 times (start-up, warm-up); the stalls after steps
+    # 100 and 200 each add a re-read (after step 300, the last, nothing is read)
     reads = stalled.emulator.bus.counts["FAST_SYNC_READ"]
-    assert reads > stalled.loop.ticks + 1 + 2, "no read timed out: the test shows nothing"
+    assert reads >= stalled.loop.ticks + 2 + 2, "a stall made no read time out: the test shows nothing"
     assert stalled.loop.end == "completed" and not stalled.loop.events
     ref = run_reference_trial(config, trial)
     assert stalled.steps == ref.steps == 300
