@@ -48,13 +48,18 @@ from .control_table import (ADDR, OPERATING_MODE_POSITION, describe_hardware_err
 from .errors import BusError, ModelMismatchError, PortError, ServoError
 
 __all__ = ["ServoBus", "BusState", "PingResult", "StartupReport", "QuietPortHandler", "packet_handler", "POLL_S",
-           "READ_ADDRESS", "READ_LENGTH", "wire_time"]
+           "READ_ADDRESS", "READ_LENGTH", "WATCHDOG_CHECK_FRACTION", "wire_time"]
 
 POLL_S = 0.0005
 """Longest wait in ``select`` per SDK read poll, s."""
 READ_ADDRESS = ADDR["present_load"]
 """Start of the per-tick read: Present Load/Current (2 B), Velocity (4 B), Position (4 B)."""
 READ_LENGTH = 10
+WATCHDOG_CHECK_FRACTION = 0.5
+"""A gap between the host's packets of at least this fraction of the armed Bus Watchdog
+makes the next per-tick read also read every servo's Bus Watchdog register (a tripped
+one reads -1). The registers decide, not the host's clock, whose pace may differ from
+the servos'; a healthy loop has no such gap and never pays for the read."""
 _RX_TIMEOUT, _RX_CORRUPT = -3001, -3002        # dynamixel_sdk.COMM_RX_TIMEOUT / COMM_RX_CORRUPT
 
 
@@ -144,7 +149,9 @@ class BusState:
     """One per-tick read, in joint order: ``ok`` (every servo answered), ``position``,
     ``velocity``, ``effort`` (raw signed, int64 arrays; stale where a read failed),
     ``alerts`` (IDs whose status had the hardware-error bit), ``result`` (the SDK's
-    communication result text when not ok), ``seconds`` spent on the bus."""
+    communication result text when not ok), ``seconds`` spent on the bus; after a long
+    gap in the host's packets, ``tripped`` (IDs whose Bus Watchdog reads -1: stopped,
+    refusing goals) and ``silence`` (that gap, s; 0 when the watchdog was not read)."""
 
     ok: bool
     position: np.ndarray
@@ -153,6 +160,8 @@ class BusState:
     alerts: tuple[int, ...] = ()
     result: str = ""
     seconds: float = 0.0
+    tripped: tuple[int, ...] = ()
+    silence: float = 0.0
 
 
 class ServoBus:
@@ -181,6 +190,11 @@ class ServoBus:
         the per-tick group read is never retried (the safety layer handles its failures)."""
         self.reads = 0
         self.failed_reads = 0
+        self._watchdog_s = 0.0                  # the armed Bus Watchdog, s (0: off)
+        self._last_sent: float | None = None    # time.monotonic() of the last group packet
+        self._silence = 0.0                     # longest gap between them since the watchdog was read
+        self.watchdog_reads = 0
+        """Bus Watchdog checks made after a long gap (see :data:`WATCHDOG_CHECK_FRACTION`)."""
 
     # ------------------------------------------------------------ port
     def open(self) -> "ServoBus":
@@ -204,9 +218,11 @@ class ServoBus:
         self.ph = packet_handler()
         self._writer = sdk.GroupSyncWrite(self.port, self.ph, ADDR["goal_position"], 4)
         self._reader = sdk.GroupSyncRead(self.port, self.ph, READ_ADDRESS, READ_LENGTH)
+        self._watchdog_reader = sdk.GroupSyncRead(self.port, self.ph, ADDR["bus_watchdog"], 1)
         for i in self.ids:
             self._writer.addParam(i, [0, 0, 0, 0])
             self._reader.addParam(i)
+            self._watchdog_reader.addParam(i)
         return self
 
     def close(self) -> None:
@@ -327,6 +343,7 @@ class ServoBus:
         t0 = time.perf_counter()
         report = self.check()
         b = self.config.bus
+        self._watchdog_s = 0.0
         for j in self.config.joints:
             self.write(j.id, "torque_enable", 1, 0)
             self.write(j.id, "bus_watchdog", 1, 0)          # clears a tripped watchdog (-1)
@@ -361,12 +378,58 @@ class ServoBus:
 
     def arm_watchdog(self) -> None:
         """Switch every servo's Bus Watchdog on (``[bus] bus_watchdog_ms``; 0 leaves it
-        off). The loop calls this just before its first tick: from then on a silence of
-        that long stops the servos where they are."""
+        off): one SYNC_WRITE, so that every servo's watchdog starts at once, confirmed by
+        one SYNC_READ. The loop calls this just before its first tick: from then on a
+        silence of that long stops the servos where they are, and the next read after a
+        gap of :data:`WATCHDOG_CHECK_FRACTION` of it reads the register to find out.
+        Raises :class:`BusError` / :class:`ServoError` when it cannot be confirmed."""
         ms = self.config.bus.bus_watchdog_ms
-        if ms:
-            for j in self.config.joints:
-                self.write(j.id, "bus_watchdog", 1, max(1, round(ms / 20)))
+        if not ms:
+            return
+        value = max(1, round(ms / 20))
+        w = _sdk().GroupSyncWrite(self.port, self.ph, ADDR["bus_watchdog"], 1)
+        for i in self.ids:
+            w.addParam(i, [value])
+        for attempt in range(self.attempts):
+            if attempt:
+                self.drain()
+            self._sending()
+            if self._call(w.txPacket) != 0:
+                continue
+            found = self._watchdog_values()
+            if found is not None:
+                break
+        else:
+            raise BusError(f"arming the Bus Watchdog ({ms} ms) failed: no complete SYNC_READ reply in "
+                           f"{self.attempts} tries")
+        wrong = [i for i in self.ids if found[i] != value]
+        if wrong:
+            raise ServoError(self.joint(wrong[0]), wrong[0], f"Bus Watchdog reads {found[wrong[0]]} after "
+                             f"arming it to {value} (x 20 ms)")
+        self._watchdog_s, self._silence = 0.020 * value, 0.0
+
+    def _sending(self) -> None:
+        """A packet to every servo goes out now: the gap since the last one is noted."""
+        now = time.monotonic()
+        if self._last_sent is not None and now - self._last_sent > self._silence:
+            self._silence = now - self._last_sent
+        self._last_sent = now
+
+    def _watchdog_values(self) -> dict[int, int] | None:
+        """Every servo's Bus Watchdog register (one SYNC_READ of address 98; -1: tripped);
+        None when the read failed."""
+        g = self._watchdog_reader
+        self._sending()
+        if self._call(g.txRxPacket) != 0:
+            return None
+        address = ADDR["bus_watchdog"]
+        return {i: signed(g.getData(i, address, 1), 1) for i in self.ids}
+
+    def tripped_watchdogs(self) -> tuple[int, ...] | None:
+        """IDs whose Bus Watchdog reads -1; None when the read failed."""
+        self.watchdog_reads += 1
+        found = self._watchdog_values()
+        return None if found is None else tuple(i for i in self.ids if found[i] == -1)
 
     # ------------------------------------------------------------ per tick
     def write_goals(self, ticks: np.ndarray) -> None:
@@ -377,22 +440,31 @@ class ServoBus:
         for dxl_id, t in zip(self.ids, ticks.tolist()):
             v = int(t) & 0xFFFFFFFF
             w.changeParam(dxl_id, [v & 0xFF, (v >> 8) & 0xFF, (v >> 16) & 0xFF, v >> 24])
+        self._sending()
         result = self._call(w.txPacket)
         if result != 0:
             raise BusError(f"SYNC_WRITE of goal positions failed: {self._result(result)}")
 
     def read_state(self) -> BusState:
-        """One FAST_SYNC_READ (or SYNC_READ) of load/current, velocity, position."""
+        """One FAST_SYNC_READ (or SYNC_READ) of load/current, velocity, position; after a
+        gap in the host's packets long enough to have tripped the Bus Watchdog, also the
+        watchdog registers (``tripped``, ``silence``)."""
         t0 = time.perf_counter()
         self.reads += 1
+        self._sending()
         if self.config.bus.fast_sync_read:
             ok, result, alerts = self._fast_sync_read()
         else:
             ok, result, alerts = self._sync_read()
+        tripped, silence = (), 0.0
         if not ok:
             self.failed_reads += 1
+        elif self._watchdog_s and self._silence >= WATCHDOG_CHECK_FRACTION * self._watchdog_s:
+            found = self.tripped_watchdogs()
+            if found is not None:        # else the next read tries again
+                tripped, silence, self._silence = found, self._silence, 0.0
         return BusState(ok, self._position.copy(), self._velocity.copy(), self._effort.copy(),
-                        tuple(alerts), result, time.perf_counter() - t0)
+                        tuple(alerts), result, time.perf_counter() - t0, tripped, silence)
 
     def _store(self, rows: np.ndarray) -> None:
         # rows: (n, 10) uint8 in joint order: load (2), velocity (4), position (4)
@@ -462,6 +534,7 @@ class ServoBus:
         if not sent:
             return False, "could not send torque off (port failed)"
         self.torque_enabled = False
+        self._watchdog_s = 0.0            # a servo without torque does not trip it
         unconfirmed = []
         for i in self.ids:
             try:

@@ -219,7 +219,8 @@ def run_loop(plant, controller, config: LoopConfig = LoopConfig(), *, safety: Sa
                 now = time.monotonic()
                 verdict = safety.check(now, st.ok, st.result, st.alerts, st.effort,
                                        board.age(now) if board is not None else 0.0,
-                                       hardware_error=lambda i: _hw_error(plant.bus, i))
+                                       hardware_error=lambda i: _hw_error(plant.bus, i),
+                                       tripped=st.tripped, silence=st.silence)
                 if verdict.state != state:
                     result.events.append((plant.time, verdict.state, verdict.reason, verdict.message))
                     state = verdict.state

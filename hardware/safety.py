@@ -13,9 +13,11 @@ States (see docs/hardware.md, "Safe states"):
 ``off``
     torque off on every servo: still no data ``hold_ms`` after entering ``hold``; a
     servo status with the hardware-error alert bit (the servo is named, with the bits of
-    its Hardware Error Status); Present Load at or above ``overload_percent`` for
-    ``overload_ms`` (servo named); SIGINT / SIGTERM; any exception (controller, driver);
-    the end of the trial. Final.
+    its Hardware Error Status); servos whose Bus Watchdog tripped (a gap in the host's
+    packets longer than ``bus_watchdog_ms``: they stopped where they were and refuse
+    goals); Present Load at or above ``overload_percent`` for ``overload_ms`` (servo
+    named); SIGINT / SIGTERM; any exception (controller, driver); the end of the trial.
+    Final.
 
 :class:`SafetyMonitor` decides; the loop (:mod:`hardware.loop`) acts. Times are
 ``time.monotonic()`` seconds.
@@ -70,9 +72,10 @@ class SafetyMonitor:
         self.last_bus_ok = now
 
     def check(self, now: float, bus_ok: bool, bus_result: str, alerts, effort: np.ndarray,
-              sensor_age: float, hardware_error=None) -> Verdict:
+              sensor_age: float, hardware_error=None, tripped=(), silence: float = 0.0) -> Verdict:
         """The verdict for this tick. ``hardware_error(dxl_id) -> (bits, text)`` is asked
-        for the first alerting servo."""
+        for the first alerting servo; ``tripped``: IDs whose Bus Watchdog reads -1 after a
+        gap of ``silence`` s in the host's packets."""
         if bus_ok:
             self.last_bus_ok = now
         if alerts:
@@ -80,6 +83,8 @@ class SafetyMonitor:
             j = self.config.joint_for_id(dxl_id)
             bits, text = hardware_error(dxl_id) if hardware_error is not None else (None, "unknown")
             return self._off("hardware-error", f"servo ID {dxl_id} ({j.name}) reports a hardware error: {text}")
+        if tripped:
+            return self._off("watchdog", self._watchdog_message(tripped, silence))
         if bus_ok:
             over = self._load_model & (np.abs(effort) >= self.overload_limit)
             self._over_since[~over] = np.nan
@@ -120,6 +125,16 @@ class SafetyMonitor:
             return self._off(problem, f"{detail}; held the pose {1000 * (now - self.hold_since):.0f} ms")
         self.state = HOLD
         return Verdict(HOLD, problem, detail)
+
+    def _watchdog_message(self, tripped, silence: float) -> str:
+        n = len(self.config.joints)
+        if len(tripped) == n:
+            who = f"all {n} servos"
+        else:
+            names = ", ".join(f"ID {i} ({self.config.joint_for_id(i).name})" for i in tripped[:4])
+            who = f"{len(tripped)} of {n} servos ({names}{', ...' if len(tripped) > 4 else ''})"
+        return (f"{who} stopped on their Bus Watchdog: the host sent nothing for {1000 * silence:.0f} ms "
+                f"(bus_watchdog_ms = {self.config.bus.bus_watchdog_ms}), so they hold their pose and refuse goals")
 
     def _off(self, reason: str, message: str) -> Verdict:
         self.state = OFF

@@ -13,20 +13,40 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["EXAMPLE_CONFIG", "example_config", "HostStack", "LoopThread", "wait_for"]
+__all__ = ["EXAMPLE_CONFIG", "example_config", "example_config_file", "HostStack", "LoopThread", "wait_for",
+           "PAUSE_PROOF_WATCHDOG_MS"]
 
 EXAMPLE_CONFIG = Path(__file__).with_name("robot_example.toml")
 
+PAUSE_PROOF_WATCHDOG_MS = 1000
+"""A Bus Watchdog (ms) for tests about something else: a host paused by other load for
+longer than the example's 80 ms would trip the emulated servos and end the trial
+("watchdog"), which is right on a robot and noise in such a test."""
 
-def example_config(**loop_overrides):
-    """The example robot (the paper's, 29 servos), ``[loop]`` fields overridden."""
+
+def example_config(bus: dict | None = None, **loop_overrides):
+    """The example robot (the paper's, 29 servos), ``[bus]`` fields from ``bus`` and
+    ``[loop]`` fields overridden."""
     import dataclasses
 
     from .config import load_config
     config = load_config(EXAMPLE_CONFIG)
     if loop_overrides:
         config = config.replace(loop=dataclasses.replace(config.loop, **loop_overrides))
+    if bus:
+        config = config.replace(bus=dataclasses.replace(config.bus, **bus))
     return config
+
+
+def example_config_file(directory, bus_watchdog_ms: int = PAUSE_PROOF_WATCHDOG_MS) -> Path:
+    """A copy of the example configuration file in ``directory`` with another Bus
+    Watchdog (ms); its path."""
+    text = EXAMPLE_CONFIG.read_text()
+    old = "bus_watchdog_ms = 80 "
+    assert old in text, "the example configuration's bus_watchdog_ms line changed"
+    path = Path(directory) / "robot.toml"
+    path.write_text(text.replace(old, f"bus_watchdog_ms = {int(bus_watchdog_ms)} "))
+    return path
 
 
 def wait_for(predicate, timeout: float = 5.0, poll: float = 0.001) -> float | None:

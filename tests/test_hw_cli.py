@@ -13,7 +13,7 @@ import pytest
 
 from cli_run import assert_one_error_line, run
 from hardware.emulator import Emulator
-from hardware.testing import EXAMPLE_CONFIG, example_config
+from hardware.testing import EXAMPLE_CONFIG, example_config, example_config_file
 
 CLIMBCAP = str(Path(sys.executable).with_name("climbcap"))
 
@@ -100,9 +100,10 @@ def test_missing_config(capsys, tmp_path):
 
 
 def test_run_writes_a_log_replay_reads(emu, capsys, tmp_path):
+    # a long Bus Watchdog: a host paused by other load would end the trial ("watchdog")
     code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--board", emu.board_path,
-                         "--config", str(EXAMPLE_CONFIG), "--controller", "open-loop", "--cycles", "0.2",
-                         "--log", str(tmp_path / "out"), "--obstacle", "box:0.15")
+                         "--config", str(example_config_file(tmp_path)), "--controller", "open-loop",
+                         "--cycles", "0.2", "--log", str(tmp_path / "out"), "--obstacle", "box:0.15")
     assert code == 0, err
     # 0.2 cycles at 100 Hz is 60 ticks; on a loaded machine a few may be missed (the run
     # says so), which is timing, not behaviour: ran + missed must still be 60.
@@ -191,6 +192,7 @@ def test_hw_run_offers_every_controller_the_simulator_runs(capsys):
 
 def test_feedback_sim_runs_on_the_emulated_robot(emu, capsys, tmp_path):
     code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--board", emu.board_path,
-                         "--config", str(EXAMPLE_CONFIG), "--controller", "feedback-sim", "--cycles", "0.2")
+                         "--config", str(example_config_file(tmp_path)), "--controller", "feedback-sim",
+                         "--cycles", "0.2")
     assert code == 0, err
     assert out.startswith("completed: ran ") and emu.all_torque_off()

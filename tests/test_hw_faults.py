@@ -9,6 +9,7 @@ one fault and times how long until the emulator's last Torque Enable register we
 
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -22,14 +23,17 @@ from hypothesis import strategies as st
 
 from controller import make_controller
 from hardware.loop import LoopConfig
-from hardware.testing import EXAMPLE_CONFIG, HostStack, LoopThread, example_config, wait_for
+from hardware.testing import (PAUSE_PROOF_WATCHDOG_MS, HostStack, LoopThread, example_config, example_config_file,
+                              wait_for)
 
 LIMIT = 0.100          # s, fault to torque off
 
 
 @pytest.fixture(scope="module")
 def config():
-    return example_config()
+    """The example robot; its Bus Watchdog long, so that a host paused by other load does
+    not end a trial that is about another fault (the watchdog's own tests use 80 ms)."""
+    return example_config(bus={"bus_watchdog_ms": PAUSE_PROOF_WATCHDOG_MS})
 
 
 def _running(config, controller=None, **loop_kwargs):
@@ -148,11 +152,68 @@ def test_controller_exception_torque_off(config):
     assert r.torque_off is True
 
 
-def test_unplugged_adapter_servos_stop_on_their_watchdog(config):
+class _Pausing:
+    """The feedback controller, with the host paused ``seconds`` in its ``at``-th update."""
+
+    def __init__(self, config, seconds: float, at: int = 60):
+        self.inner = make_controller("feedback", config.design, config.gait)
+        self.layout, self.log = self.inner.layout, self.inner.log
+        self.seconds, self.at, self.n, self.resumed = seconds, at, 0, None
+
+    def reset(self):
+        self.inner.reset()
+
+    def update(self, frame):
+        self.n += 1
+        if self.n == self.at:
+            time.sleep(self.seconds)
+            self.resumed = time.monotonic()
+        return self.inner.update(frame)
+
+
+def test_a_host_pause_past_the_watchdog_stops_the_trial():
+    """A host that falls silent for longer than the Bus Watchdog (80 ms) finds, on its
+    next read, the servos stopped and refusing goals, and stops the trial naming the
+    pause, instead of running on with a robot that no longer moves."""
+    config = example_config()
+    ctrl = _Pausing(config, 0.25)
+    stack, loop = _running(config, ctrl)
+    try:
+        assert wait_for(stack.emulator.all_torque_off, 3.0)
+        loop.join(10.0)
+    finally:
+        stack.close()
+    r = loop.result
+    assert stack.emulator.torque_off_time() - ctrl.resumed < LIMIT
+    assert r.end == "watchdog", r.message
+    pause = re.search(r"the host sent nothing for (\d+) ms \(bus_watchdog_ms = 80\)", r.message)
+    assert r.message.startswith("all 29 servos stopped on their Bus Watchdog") and pause, r.message
+    assert 250 <= int(pause.group(1)) < 1000
+    assert r.torque_off is True and stack.bus.watchdog_reads >= 1
+
+
+def test_a_host_pause_within_the_watchdog_is_ridden_out():
+    """A pause long enough to make the host read the watchdogs, but shorter than them,
+    stops nothing: the registers, not the host's clock, decide."""
+    config = example_config(bus={"bus_watchdog_ms": 1000})
+    ctrl = _Pausing(config, 0.6)
+    stack = HostStack.start(config)
+    loop = LoopThread(stack.plant, ctrl, LoopConfig(ticks=150))
+    try:
+        loop.start()
+        loop.join(20.0)
+    finally:
+        stack.close()
+    r = loop.result
+    assert r.end == "completed" and r.torque_off is True, r.message
+    assert stack.bus.watchdog_reads >= 1 and not any(s.get("bus_watchdog") == -1 for s in stack.emulator.servos.values())
+
+
+def test_unplugged_adapter_servos_stop_on_their_watchdog():
     """Pulling the bus adapter leaves the host nothing to send: the host stops with the
     port named; each servo's Bus Watchdog (80 ms) stops it where it is (goal := present,
     goal writes refused) within 100 ms. The torque stays on: no host can reach it."""
-    stack, loop = _running(config)
+    stack, loop = _running(example_config())
     emu = stack.emulator
     try:
         t_fault = time.monotonic()
@@ -185,7 +246,7 @@ def test_signal_to_hw_run_torque_off(config, tmp_path, signum):
     stack.board.close()
     emu = stack.emulator
     cmd = [str(Path(sys.executable).with_name("climbcap")), "hw", "run", "--port", emu.bus_path,
-           "--board", emu.board_path, "--config", str(EXAMPLE_CONFIG), "--controller", "open-loop",
+           "--board", emu.board_path, "--config", str(example_config_file(tmp_path)), "--controller", "open-loop",
            "--cycles", "100", "--log", str(tmp_path / "out")]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

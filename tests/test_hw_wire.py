@@ -12,6 +12,7 @@ import pytest
 
 from hardware.bus import READ_ADDRESS, READ_LENGTH, ServoBus
 from hardware.control_table import ADDR
+from hardware.errors import BusError
 from hardware.emulator import Emulator
 from hardware.protocol import BROADCAST_ID, encode_instruction, encode_status
 from hardware.testing import HostStack, example_config
@@ -195,6 +196,31 @@ def test_startup_sequence(config):
         assert s.get("bus_watchdog") == 0             # armed when the loop starts
         assert s.get("goal_position") == s.get("present_position") == report.positions[j.id]
     assert len(report.changed) == 3 * n
+
+
+def test_arming_the_watchdog_is_one_sync_write_read_back_at_once(config):
+    """Every servo's watchdog starts at the same instant (no servo waits out the others'
+    writes), and the values are read back in one SYNC_READ."""
+    emu = Emulator.for_config(config)
+    with emu:
+        with ServoBus(config, emu.bus_path) as bus:
+            bus.startup()
+            emu.bus.wire.clear()
+            bus.arm_watchdog()
+            sent = [r.data for r in _sent(emu)]
+            ids = list(config.ids)
+            a = ADDR["bus_watchdog"]
+            assert sent == [encode_instruction(BROADCAST_ID, "SYNC_WRITE", struct.pack("<HH", a, 1) + b"".join(
+                                bytes([i, 4]) for i in ids)),
+                            encode_instruction(BROADCAST_ID, "SYNC_READ", struct.pack("<HH", a, 1) + bytes(ids))]
+            assert all(s.get("bus_watchdog") == 4 for s in emu.servos.values())      # 80 ms / 20 ms
+            emu.servos[ids[3]].set("bus_watchdog", -1)
+            assert bus.tripped_watchdogs() == (ids[3],)
+            emu.faults.drop_replies = -1
+            with pytest.raises(BusError, match=r"arming the Bus Watchdog \(80 ms\) failed: no complete SYNC_READ"):
+                bus.arm_watchdog()
+            emu.faults.drop_replies = 0
+            bus.torque_off_all()
 
 
 def test_second_startup_writes_no_eeprom(config):
