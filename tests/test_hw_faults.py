@@ -122,43 +122,14 @@ def test_overload_names_the_servo(config):
     assert stack.emulator.torque_off_time() - t0 - config.loop.overload_ms / 1000 < LIMIT
 
 
-def test_controller_exception_torque_off(config):
-    class Failing:
-        def __init__(self):
-            self.inner = make_controller("feedback", config.design, config.gait)
-            self.layout, self.log, self.n, self.raised = self.inner.layout, self.inner.log, 0, None
+class _Disturbed:
+    """The feedback controller, with ``disturb()`` run in its ``at``-th update; ``when``:
+    ``time.monotonic()`` as ``disturb`` returned or raised."""
 
-        def reset(self):
-            self.inner.reset()
-
-        def update(self, frame):
-            self.n += 1
-            if self.n == 60:
-                self.raised = time.monotonic()
-                raise ZeroDivisionError("gain table empty")
-            return self.inner.update(frame)
-
-    ctrl = Failing()
-    stack, loop = _running(config, ctrl)
-    try:
-        assert wait_for(stack.emulator.all_torque_off, 3.0)
-        loop.join(10.0)
-    finally:
-        stack.close()
-    r = loop.result
-    assert stack.emulator.torque_off_time() - ctrl.raised < LIMIT
-    assert r.end == "exception" and r.message == "ZeroDivisionError: gain table empty"
-    assert isinstance(r.exception, ZeroDivisionError)
-    assert r.torque_off is True
-
-
-class _Pausing:
-    """The feedback controller, with the host paused ``seconds`` in its ``at``-th update."""
-
-    def __init__(self, config, seconds: float, at: int = 60):
+    def __init__(self, config, disturb, at: int = 60):
         self.inner = make_controller("feedback", config.design, config.gait)
         self.layout, self.log = self.inner.layout, self.inner.log
-        self.seconds, self.at, self.n, self.resumed = seconds, at, 0, None
+        self.disturb, self.at, self.n, self.when = disturb, at, 0, None
 
     def reset(self):
         self.inner.reset()
@@ -166,25 +137,44 @@ class _Pausing:
     def update(self, frame):
         self.n += 1
         if self.n == self.at:
-            time.sleep(self.seconds)
-            self.resumed = time.monotonic()
+            try:
+                self.disturb()
+            finally:
+                self.when = time.monotonic()
         return self.inner.update(frame)
 
 
-def test_a_host_pause_past_the_watchdog_stops_the_trial():
-    """A host that falls silent for longer than the Bus Watchdog (80 ms) finds, on its
-    next read, the servos stopped and refusing goals, and stops the trial naming the
-    pause, instead of running on with a robot that no longer moves."""
-    config = example_config()
-    ctrl = _Pausing(config, 0.25)
+def _gain_table_empty():
+    raise ZeroDivisionError("gain table empty")
+
+
+def _disturbed_run(config, disturb):
+    """A run with ``disturb`` in the controller's 60th update, until the torque is off:
+    the loop's result, the seconds from the disturbance to torque off, the stack."""
+    ctrl = _Disturbed(config, disturb)
     stack, loop = _running(config, ctrl)
     try:
         assert wait_for(stack.emulator.all_torque_off, 3.0)
         loop.join(10.0)
     finally:
         stack.close()
-    r = loop.result
-    assert stack.emulator.torque_off_time() - ctrl.resumed < LIMIT
+    return loop.result, stack.emulator.torque_off_time() - ctrl.when, stack
+
+
+def test_controller_exception_torque_off(config):
+    r, latency, _ = _disturbed_run(config, _gain_table_empty)
+    assert latency < LIMIT
+    assert r.end == "exception" and r.message == "ZeroDivisionError: gain table empty"
+    assert isinstance(r.exception, ZeroDivisionError)
+    assert r.torque_off is True
+
+
+def test_a_host_pause_past_the_watchdog_stops_the_trial():
+    """A host that falls silent for longer than the Bus Watchdog (80 ms) finds, on its
+    next read, the servos stopped and refusing goals, and stops the trial naming the
+    pause, instead of running on with a robot that no longer moves."""
+    r, latency, stack = _disturbed_run(example_config(), lambda: time.sleep(0.25))
+    assert latency < LIMIT
     assert r.end == "watchdog", r.message
     pause = re.search(r"the host sent nothing for (\d+) ms \(bus_watchdog_ms = 80\)", r.message)
     assert r.message.startswith("all 29 servos stopped on their Bus Watchdog") and pause, r.message
@@ -196,7 +186,7 @@ def test_a_host_pause_within_the_watchdog_is_ridden_out():
     """A pause long enough to make the host read the watchdogs, but shorter than them,
     stops nothing: the registers, not the host's clock, decide."""
     config = example_config(bus={"bus_watchdog_ms": 1000})
-    ctrl = _Pausing(config, 0.6)
+    ctrl = _Disturbed(config, lambda: time.sleep(0.6))
     stack = HostStack.start(config)
     loop = LoopThread(stack.plant, ctrl, LoopConfig(ticks=150))
     try:
