@@ -38,14 +38,15 @@ def example_config(bus: dict | None = None, **loop_overrides):
     return config
 
 
-def example_config_file(directory, bus_watchdog_ms: int = PAUSE_PROOF_WATCHDOG_MS) -> Path:
-    """A copy of the example configuration file in ``directory`` with another Bus
-    Watchdog (ms); its path."""
+def example_config_file(directory, old: str = "bus_watchdog_ms = 80 ",
+                        new: str = f"bus_watchdog_ms = {PAUSE_PROOF_WATCHDOG_MS} ") -> Path:
+    """A copy of the example configuration file, ``robot.toml`` in ``directory``, with the
+    first ``old`` (which must be there) replaced by ``new``: by default with the Bus
+    Watchdog at :data:`PAUSE_PROOF_WATCHDOG_MS`. Its path."""
     text = EXAMPLE_CONFIG.read_text()
-    old = "bus_watchdog_ms = 80 "
-    assert old in text, "the example configuration's bus_watchdog_ms line changed"
+    assert old in text, f"{old!r} is not in {EXAMPLE_CONFIG.name}"
     path = Path(directory) / "robot.toml"
-    path.write_text(text.replace(old, f"bus_watchdog_ms = {int(bus_watchdog_ms)} "))
+    path.write_text(text.replace(old, new, 1))
     return path
 
 

@@ -25,14 +25,6 @@ def emu():
     e.stop()
 
 
-def _config_with(tmp_path, old: str, new: str) -> Path:
-    text = EXAMPLE_CONFIG.read_text()
-    assert old in text
-    path = tmp_path / "robot.toml"
-    path.write_text(text.replace(old, new, 1))
-    return path
-
-
 def test_check_lists_servos_and_the_sensor_stream(emu, capsys):
     code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(EXAMPLE_CONFIG),
                          "--board", emu.board_path, "--seconds", "0.3")
@@ -62,14 +54,14 @@ def test_missing_port(capsys, tmp_path):
 
 
 def test_wrong_id(emu, capsys, tmp_path):
-    cfg = _config_with(tmp_path, "body_yaw_3 = { id = 3,", "body_yaw_3 = { id = 42,")
+    cfg = example_config_file(tmp_path, "body_yaw_3 = { id = 3,", "body_yaw_3 = { id = 42,")
     code, out, err = run(capsys, "hw", "check", "--port", emu.bus_path, "--config", str(cfg))
     assert_one_error_line(code, out, err, "servo ID 42 (body_yaw_3): no reply to PING",
                           "28 of 29 configured IDs answered", "check this ID")
 
 
 def test_model_mismatch(emu, capsys, tmp_path):
-    cfg = _config_with(tmp_path, 'antenna_pitch = { id = 29, model = "XL430-W250"',
+    cfg = example_config_file(tmp_path, 'antenna_pitch = { id = 29, model = "XL430-W250"',
                        'antenna_pitch = { id = 29, model = "XC330-T288"')
     code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--config", str(cfg), "--cycles", "1")
     assert err.splitlines()[0].startswith("climbcap: warning: no --board")
@@ -89,7 +81,7 @@ def test_model_mismatch(emu, capsys, tmp_path):
     ('model = "2XL430-W250"', 'model = "AX-12"', ("unknown servo model 'AX-12'",)),
 ])
 def test_malformed_config(capsys, tmp_path, old, new, needles):
-    cfg = _config_with(tmp_path, old, new)
+    cfg = example_config_file(tmp_path, old, new)
     code, out, err = run(capsys, "hw", "check", "--port", "/dev/null", "--config", str(cfg))
     assert_one_error_line(code, out, err, str(cfg), *needles)
 

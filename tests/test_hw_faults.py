@@ -182,10 +182,10 @@ def test_a_host_pause_past_the_watchdog_stops_the_trial():
     assert r.torque_off is True and stack.bus.watchdog_reads >= 1
 
 
-def test_a_host_pause_within_the_watchdog_is_ridden_out():
-    """A pause long enough to make the host read the watchdogs, but shorter than them,
-    stops nothing: the registers, not the host's clock, decide."""
-    config = example_config(bus={"bus_watchdog_ms": 1000})
+def test_a_host_pause_within_the_watchdog_is_ridden_out(config):
+    """A pause long enough to make the host read the watchdogs (600 ms of 1000), but
+    shorter than them, stops nothing: the registers, not the host's clock, decide."""
+    assert config.bus.bus_watchdog_ms == PAUSE_PROOF_WATCHDOG_MS == 1000
     ctrl = _Disturbed(config, lambda: time.sleep(0.6))
     stack = HostStack.start(config)
     loop = LoopThread(stack.plant, ctrl, LoopConfig(ticks=150))
