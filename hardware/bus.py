@@ -387,14 +387,10 @@ class ServoBus:
         if not ms:
             return
         value = max(1, round(ms / 20))
-        w = _sdk().GroupSyncWrite(self.port, self.ph, ADDR["bus_watchdog"], 1)
-        for i in self.ids:
-            w.addParam(i, [value])
         for attempt in range(self.attempts):
             if attempt:
                 self.drain()
-            self._sending()
-            if self._call(w.txPacket) != 0:
+            if self._sync_write_byte("bus_watchdog", value) != 0:
                 continue
             found = self._watchdog_values()
             if found is not None:
@@ -407,6 +403,15 @@ class ServoBus:
             raise ServoError(self.joint(wrong[0]), wrong[0], f"Bus Watchdog reads {found[wrong[0]]} after "
                              f"arming it to {value} (x 20 ms)")
         self._watchdog_s, self._silence = 0.020 * value, 0.0
+
+    def _sync_write_byte(self, name: str, value: int) -> int:
+        """One SYNC_WRITE of the 1-byte register ``name`` := ``value`` on every servo (no
+        reply); the SDK's result."""
+        w = _sdk().GroupSyncWrite(self.port, self.ph, ADDR[name], 1)
+        for i in self.ids:
+            w.addParam(i, [value])
+        self._sending()
+        return self._call(w.txPacket)
 
     def _sending(self) -> None:
         """A packet to every servo goes out now: the gap since the last one is noted."""
@@ -522,13 +527,9 @@ class ServoBus:
         servo left on). Returns (confirmed for every servo, message). Never raises."""
         if self.port is None:
             return False, "port not open"
-        sdk = _sdk()
         sent = False
         try:
-            w = sdk.GroupSyncWrite(self.port, self.ph, ADDR["torque_enable"], 1)
-            for i in self.ids:
-                w.addParam(i, [0])
-            sent = self._call(w.txPacket) == 0
+            sent = self._sync_write_byte("torque_enable", 0) == 0
         except Exception:   # noqa: BLE001 - a dead port: nothing more can be sent
             sent = False
         if not sent:
