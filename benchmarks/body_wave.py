@@ -29,7 +29,7 @@ import numpy as np
 from climbcap.gait import PAPER_GAIT
 from climbcap.presets import preset
 from controller import FeedbackController, sim_feedback_config
-from sim.reproduce import reproduction_configs
+from sim.reproduce import format_outcomes, reproduction_configs
 from sim.trial import TrialConfig, run_trial
 
 FLAT_AMPLITUDES_DEG = (0.0, 5.0, 10.0, 20.0)
@@ -94,7 +94,7 @@ def main(argv=None) -> None:
         for wave in (True, False):
             mine = [r for r in rows if r[0] == n and r[1] == wave]
             times = [r[3] for r in mine if r[2] == "success"]
-            outcomes = ", ".join(f"{k} {v}" for k, v in Counter(r[2] for r in mine).most_common())
+            outcomes = format_outcomes(Counter(r[2] for r in mine))
             median = f"{np.median(times):.1f} s" if times else "n/a"
             print(f"| {n} | {'pi/18 (the paper)' if wave else 'none (feedback-sim)'} | {len(times)} / {len(mine)} "
                   f"| {outcomes} | {median} |")

@@ -28,7 +28,7 @@ from collections import Counter
 import numpy as np
 
 from sim.obstacles import ObstacleError
-from sim.reproduce import FEEDBACK_CONTROLLERS, paper_outcome, reproduction_configs
+from sim.reproduce import FEEDBACK_CONTROLLERS, format_outcomes, paper_outcome, reproduction_configs
 from sim.scenarios import scenario
 from sim.sweep.stats import wilson_interval
 from sim.trial import run_trial
@@ -125,7 +125,7 @@ def main(argv=None) -> None:
             times = [r[3] for r in mine if r[2] == "success"]
             lo, hi = wilson_interval(len(times), len(mine))
             rates[(c, label(changes))] = (len(times) / len(mine), lo, hi)
-            outcomes = ", ".join(f"{o} {n}" for o, n in Counter(r[2] for r in mine).most_common())
+            outcomes = format_outcomes(Counter(r[2] for r in mine))
             median = f"{np.median(times):.1f} s" if times else "n/a"
             print(f"| {label(changes)} | {c} | {len(times)} / {len(mine)} | {100 * lo:.0f} to {100 * hi:.0f} % "
                   f"| {outcomes} | {median} |")

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["DEFAULT_SCENARIOS", "FEEDBACK_CONTROLLERS", "ScenarioResult", "ReproductionResult", "reproduce",
-           "paper_outcome", "reproduction_configs", "reproduction_specs", "scenario_spec"]
+           "format_outcomes", "paper_outcome", "reproduction_configs", "reproduction_specs", "scenario_spec"]
 
 DEFAULT_SCENARIOS = ("box-15", "box-20", "cylinders-15", "cylinders-25", "two-obstacles", "pile", "pipe",
                      "open-loop-box-15-14", "open-loop-box-20-14")
@@ -60,14 +60,19 @@ def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float =
             "rng": 2025, "axes": axes}
 
 
+def format_outcomes(counts) -> str:
+    """Outcome counts (outcome -> trials, a dict or ``Counter``) as the reproduction's table
+    writes them: ``"success 7, side-exit 1, detour 1"``, most frequent first."""
+    return ", ".join(f"{k} {v}" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
+
+
 def reproduction_specs(scenarios, design: str = "paper", trials: int = 10, feedback: str = "feedback") -> list:
     """The checked sweep specs (:class:`sim.sweep.SweepSpec`) of a reproduction: one per
     scenario (:class:`sim.scenarios.Scenario`), with the friction drawn within +-10 % of
     ``design``'s own mu (a preset name or a design file)."""
     from sim.sweep import spec_from_dict
-    if not scenarios:
-        return []
-    mu = spec_from_dict(scenario_spec(scenarios[0], design, trials, feedback=feedback)).design.mu
+    from sim.sweep.spec import load_base_design
+    mu = load_base_design(design)[0].mu
     return [spec_from_dict(scenario_spec(s, design, trials, mu=mu, feedback=feedback)) for s in scenarios]
 
 
@@ -134,9 +139,8 @@ class ReproductionResult:
         for r in self.scenarios:
             lo, hi = r.interval
             t = "n/a" if r.mean_time_to_cross is None else f"{r.mean_time_to_cross:.1f} s"
-            modes = ", ".join(f"{k} {v}" for k, v in sorted(r.outcomes.items(), key=lambda kv: -kv[1]))
             lines.append(f"| {r.name} ({r.description}) | {r.paper} | {r.successes} / {r.trials} | "
-                         f"{100 * lo:.0f}-{100 * hi:.0f} % | {t} | {modes} | {r.failures_ended()} |")
+                         f"{100 * lo:.0f}-{100 * hi:.0f} % | {t} | {format_outcomes(r.outcomes)} | {r.failures_ended()} |")
         return "\n".join(lines)
 
     def as_dict(self) -> dict:

@@ -64,7 +64,7 @@ from typing import Any
 from climbcap.errors import ClimbcapError
 
 __all__ = ["SweepSpecError", "Axis", "BoundSpec", "SweepSpec", "PlannedTrial", "Plan",
-           "load_spec", "spec_from_dict", "SIM_AXES"]
+           "load_spec", "load_base_design", "spec_from_dict", "SIM_AXES"]
 
 TOP_KEYS = ("name", "design", "scenario", "rng", "trials", "axes", "settings", "bound")
 _OBJECT_FIELDS = ("design", "obstacle", "gait", "settings")
@@ -563,7 +563,10 @@ def _obstacle_for(scenario: str | None, height) -> tuple[str | None, tuple | Non
 
 
 # ---------------------------------------------------------------- reading
-def _load_base_design(value, base_dir: Path | None, path):
+def load_base_design(value, base_dir: Path | None = None, path=None):
+    """The base design, gait and source of a spec's ``design`` entry (a preset name, a
+    design file, or None for the paper's robot); :class:`SweepSpecError` names the entry
+    if it is neither. ``base_dir`` resolves a relative file; ``path`` is the spec file."""
     from climbcap.design_io import load_design, load_gait
     from climbcap.errors import DesignFileError
     from climbcap.gait import PAPER_GAIT
@@ -749,7 +752,7 @@ def spec_from_dict(data: dict, *, path: str | Path | None = None,
     by_name = {a.name: a for a in axes}
     settings = _check_settings(data.get("settings"), path)
     bound = _check_bound(data.get("bound"), path)
-    design, gait, source = _load_base_design(data.get("design"), base_dir, path)
+    design, gait, source = load_base_design(data.get("design"), base_dir, path)
     _check_obstacle(scenario, by_name.get("height"), path)
     _check_start_offset(scenario, by_name.get("start_offset"), path)
     return SweepSpec(name=name.strip(), design=design, design_source=source, gait=gait,
