@@ -3,8 +3,9 @@ simulated robot meets stay met. Each row is judged on the controller that meets 
 (docs/reproduce_report*.md): the paper's ``feedback`` for the 24.6 cm bundle, the
 simulator's ``feedback-sim`` for the rest. The two rows it does not meet (the two obstacles,
 the pile) run too and are expected failures, so a change that meets them shows as XPASS.
+And the limit check at mu = 0.5: the simulated box limit within 0.75 to 1.05 of H_max.
 
-Two reproductions of 10 draws (about 45 s on 2 cores), hence ``slow``.
+Two reproductions of 10 draws and 130 box trials (about 90 s on 2 cores), hence ``slow``.
 """
 
 from __future__ import annotations
@@ -59,3 +60,22 @@ def test_the_open_loop_fails_where_the_paper_says_it_fails(reproduced, name):
     in the feedback runs' 14 cycles; at most 2 of 10 (the mirror of 8 of 10)."""
     result = reproduced[("feedback-sim", name)]
     assert result.trials == TRIALS and result.successes <= 2, f"{name}: {result.outcomes}"
+
+
+def test_the_simulated_box_limit_at_mu_0_5_is_within_0_75_to_1_05_of_h_max(tmp_path):
+    """The limit check (docs/limit_check_feedback_sim.toml) on the paper's robot at mu = 0.5
+    only: boxes 10 to 40 cm in 2.5 cm steps, 10 draws each. The highest height climbed in
+    at least half of them, over the core's H_max of the gait the controller walks."""
+    import tomllib
+    from pathlib import Path
+
+    from sim.sweep import build_report, run_sweep, spec_from_dict
+    docs = Path(__file__).resolve().parent.parent / "docs"
+    data = tomllib.loads((docs / "limit_check_feedback_sim.toml").read_text())
+    data["axes"].update(mu=[0.5], n_segments=[5])
+    run = run_sweep(spec_from_dict(data, base_dir=docs), tmp_path / "limit.db", workers=2)
+    assert run.ran == 130
+    (group,) = build_report(tmp_path / "limit.db").groups
+    h_max = group.predicted["H_max"]
+    assert group.limit is not None and 0.75 <= group.limit / h_max <= 1.05, \
+        f"simulated limit {group.limit} m against H_max {h_max:.3f} m"
