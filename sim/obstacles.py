@@ -424,9 +424,10 @@ _ROCK = (0.45, 0.43, 0.40, 1.0)
 
 @dataclass(frozen=True)
 class Box(_Obstacle):
-    """The paper's box: ``length`` along x (the robot crosses 45 cm), ``width`` across
-    (120 cm), any ``height``. One static box geom; ``far_x = x0 + length``. (Why that way
-    round: docs/sim_model.md, "The boxes turned".)"""
+    """The paper's box: ``length`` along x (the robot crosses 45 cm: "moving forward along
+    the width direction", section IV-A), ``width`` across (120 cm), any ``height``. One
+    static box geom; ``far_x = x0 + length``. (The other way round: docs/sim_model.md,
+    "The boxes turned".)"""
 
     kind: ClassVar[str] = "box"
 
