@@ -344,7 +344,7 @@ def _summary(result, obstacle_spec: str | None, wall: float, plots, video) -> di
         "max_head_height_m": result.max_head_height() if len(s.time) else None,
         "final_head_m": s.head[-1].tolist() if len(s.time) else None,
         "final_centre_m": s.centre[-1].tolist() if len(s.time) else None,
-        "head_past_far_edge": result.head_past_far_edge(),
+        "head_past_far_edge": result.head_past_far_edge,
         "forward_displacement_m": float(s.forward_displacement()[-1]) if len(s.time) else 0.0,
         "speed_m_per_cycle": result.speed() if moved else None,
         "body_lengths_per_cycle": result.body_lengths_per_cycle() if moved else None,

@@ -144,6 +144,7 @@ class TrialResult:
     def success(self) -> bool:
         return self.outcome == "success"
 
+    @property
     def head_past_far_edge(self) -> bool:
         """True if the head joint got beyond the far edge over the obstacle (a head that
         passed beside it, a ``"detour"``, does not count)."""
@@ -152,6 +153,7 @@ class TrialResult:
         head = self.series.head
         return bool(np.any((head[:, 0] > self.far_x) & _within_width(head[:, 1], self.half_width)))
 
+    @property
     def reached_summit(self) -> bool:
         """True if the head joint went over the summit of a loose heap (see module docs)."""
         return self.summit_time is not None
@@ -189,7 +191,7 @@ def control_ticks(config: TrialConfig, timestep: float) -> tuple[int, int]:
 
 def _within_width(y, half_width):
     """Whether lateral position(s) ``y`` (m) lie over the obstacle, not beside it: the one
-    rule behind success, detour and :meth:`TrialResult.head_past_far_edge`."""
+    rule behind success, detour and :attr:`TrialResult.head_past_far_edge`."""
     return np.abs(y) <= half_width
 
 

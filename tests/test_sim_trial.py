@@ -203,7 +203,7 @@ def test_the_head_must_pass_the_far_edge_over_the_obstacle_not_beside_it(paper, 
     assert world.step()                                     # the trial ends at once
     result = world.result(log=None)
     assert result.outcome == outcome
-    assert result.head_past_far_edge() is (outcome == "success")
+    assert result.head_past_far_edge is (outcome == "success")
     if outcome == "detour":
         assert "beside the obstacle" in result.reason and result.time_to_success is None
 
@@ -225,7 +225,7 @@ def test_a_head_that_was_over_the_last_top_and_leaves_it_by_a_side_is_a_side_exi
     _move_robot(world, world.far_x + 0.05 - _head(world)[0], 1.5)
     assert world.step()
     result = world.result(log=None)
-    assert result.outcome == outcome and not result.head_past_far_edge()
+    assert result.outcome == outcome and not result.head_past_far_edge
     assert "beside the obstacle" in result.reason
     assert ("over the top from" in result.reason) is (outcome == "side-exit")
 
@@ -243,11 +243,12 @@ def test_the_summit_time_is_when_the_head_first_goes_over_the_piles_top_layer(pa
     _move_robot(world, piece[0] - head[0], piece[1] - head[1], world.summit.height + 0.05)
     world.step()
     result = world.result(log=None)
-    assert result.reached_summit() and result.summit_time == pytest.approx(data.time)
+    assert result.reached_summit is True and result.summit_time == pytest.approx(data.time)
     assert result.summit_height == world.summit.height
     assert (result.top_time, result.exit_top) == (result.summit_time, result.summit_height)  # the heap's top
     flat = TrialWorld(TrialConfig(paper, None, cycles=0.1))
     assert flat.summit is None and flat.result(log=None).summit_height is None
+    assert flat.result(log=None).reached_summit is False
 
 
 def _world_with_robot_root(paper, obstacle):
