@@ -45,6 +45,7 @@ import numpy as np
 import pinocchio as pin
 
 from climbcap.design import RobotDesign
+from climbcap.errors import ClimbcapError
 from climbcap.model import ANTENNA_RADIUS, SIDES, RobotModel, build_model
 
 __all__ = ["ANTENNA_SPRING", "LEG_YIELD_PREFIX", "TOE_PREFIX", "TOUCH_PREFIX", "ROBOT_PRIORITY", "SimSettings", "SimModelError", "robot_spec", "scene_spec", "add_robot", "compile_model", "ROBOT_ROOT"]
@@ -79,8 +80,8 @@ _SOLVERS = {"PGS": mujoco.mjtSolver.mjSOL_PGS, "CG": mujoco.mjtSolver.mjSOL_CG,
 _JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE}
 
 
-class SimModelError(ValueError):
-    """The design or settings cannot make a valid MuJoCo model."""
+class SimModelError(ClimbcapError, ValueError):
+    """The design, obstacle, start pose or settings cannot make a valid MuJoCo scene."""
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,7 @@ from climbcap.gait import PAPER_GAIT, GaitParameters
 from controller import CONTROLLER_NAMES as CONTROLLERS
 from controller import CONTROLLER_REVISION, make_controller
 
-from .mjcf import ROBOT_ROOT, SimSettings, compile_model, scene_spec
+from .mjcf import ROBOT_ROOT, SimModelError, SimSettings, compile_model, scene_spec
 from .obstacles import settle
 from .plant import SimPlant
 from ._kernels import record_tick
@@ -69,6 +69,8 @@ SETTLE_TIME = 1.0
 the trial starts, s; the robot stands meanwhile, and the clock restarts at 0."""
 _RUNAWAY_SPEED = 5.0
 _RUNAWAY_SPIN = 60.0
+START_OVERLAP = 0.002
+"""Deepest a robot geom may start inside an obstacle geom, m (more: :class:`SimModelError`)."""
 
 
 @dataclass(frozen=True)
@@ -209,6 +211,30 @@ def _divergence_reason(code: int, warnings: np.ndarray) -> str:
     return "runaway motion"
 
 
+def _check_clear_start(model: mujoco.MjModel, data: mujoco.MjData, info, config: TrialConfig) -> None:
+    """:class:`SimModelError` if the robot starts more than :data:`START_OVERLAP` inside
+    the obstacle (a heading or start offset that puts it there), naming the parts."""
+    mujoco.mj_forward(model, data)
+    n = data.ncon
+    if not n:
+        return
+    obstacle = np.array([model.geom(name).id for name in info.geoms], dtype=np.intp)
+    robot = model.body_rootid[model.geom_bodyid] == model.body(ROBOT_ROOT).id
+    geoms, dist = data.contact.geom[:n], data.contact.dist[:n]
+    crossed = (robot[geoms[:, 0]] & np.isin(geoms[:, 1], obstacle)) | (robot[geoms[:, 1]] & np.isin(geoms[:, 0], obstacle))
+    deep = np.flatnonzero(crossed & (dist < -START_OVERLAP))
+    if deep.size:
+        k = int(deep[np.argmin(dist[deep])])
+        a, b = (int(g) for g in geoms[k])
+        part, piece = (a, b) if robot[a] else (b, a)
+        body = model.body(int(model.geom_bodyid[part])).name
+        raise SimModelError(
+            f"the robot starts inside the obstacle: {body} is {-dist[k] * 100:.1f} cm into "
+            f"{model.geom(piece).name or info.kind} (yaw {config.yaw:+.3g} rad, start offset "
+            f"{config.start_offset:+.3g} m); turn it toward the obstacle (|yaw| well below pi/2) "
+            f"or start it further back")
+
+
 class TrialWorld:
     """The simulated world of one trial under the paper's protocol: the scene built from
     the design, obstacle, start pose and seed (free obstacle pieces settled), the plant,
@@ -226,6 +252,8 @@ class TrialWorld:
                                 start=(start_x, 0.0, None), yaw=config.yaw, rng=rng)
         self.model = model = compile_model(spec)
         self.data = data = mujoco.MjData(model)
+        if info is not None:
+            _check_clear_start(model, data, info, config)
         self.plant = SimPlant(model, data, design, config.gait.period, rng=rng)
         self.steps_per_tick, self.ticks = control_ticks(config, model.opt.timestep)
         self.far_x = None if info is None else info.far_x

@@ -166,6 +166,16 @@ def test_bad_input_is_one_line_before_the_trial(capsys, monkeypatch, argv, needl
     _assert_one_error_line(*run(capsys, "sim", *argv), *needles)
 
 
+@pytest.mark.parametrize("argv, needles", [
+    (["--yaw", "3.14"], ["the robot starts inside the obstacle", "cm into obstacle/box", "yaw +3.14 rad"]),
+    (["--obstacle", "pile:density=1e-12"], ["MuJoCo cannot compile", "piece_0"]),
+])
+def test_a_scene_mujoco_cannot_start_is_one_line(capsys, argv, needles):
+    """Input that passes the option checks but makes no valid scene (a robot turned onto
+    the box, pieces too light for MuJoCo): one line, exit 2, no traceback."""
+    _assert_one_error_line(*run(capsys, "sim", "--cycles", "0.1", *argv), *needles)
+
+
 def test_output_path_that_is_a_directory(capsys, tmp_path, monkeypatch):
     monkeypatch.setattr("sim.trial.run_trial", _no_trial)
     (tmp_path / "v.mp4").mkdir()

@@ -287,6 +287,22 @@ def test_divergence_watches_the_robot_not_the_first_free_body(paper):
     assert world.step() and (world.outcome, world.reason) == ("diverged", "runaway motion")
 
 
+@pytest.mark.parametrize("yaw, clear", [(0.0, True), (0.5, True), (-1.5, True), (2.5, False), (-math.pi, False)])
+def test_a_robot_that_would_start_inside_the_box_is_refused(paper, yaw, clear):
+    """Turned about its head segment, 5 cm + reach before the 10 cm box, the robot clears
+    the box to past a right angle (about 2 rad); turned further, its body starts inside
+    it: SimModelError naming the part, before any physics runs."""
+    from sim.mjcf import SimModelError
+    from sim.obstacles import Box
+    from sim.trial import TrialWorld
+    config = TrialConfig(paper, Box(height=0.1), cycles=0.1, yaw=yaw)
+    if clear:
+        assert TrialWorld(config).data.time == 0.0
+    else:
+        with pytest.raises(SimModelError, match=r"the robot starts inside the obstacle: \w+ is [\d.]+ cm into"):
+            TrialWorld(config)
+
+
 def test_world_series_grow_past_the_planned_ticks(paper):
     """The HIL emulator may step a world past its planned ticks: the preallocated series
     grow and keep every tick."""
