@@ -59,7 +59,8 @@ def add_hw_parser(subparsers) -> argparse.ArgumentParser:
     r.add_argument("--controller", choices=tuple(CONTROLLERS), default="feedback",
                    help="controller (default feedback, the paper's; see below)")
     r.add_argument("--cycles", type=_positive, default=14.0, help="gait cycles to run (default 14)")
-    r.add_argument("--log", metavar="DIR", help="write the trial log into DIR")
+    r.add_argument("--log", metavar="DIR", help="write the trial log into DIR, a new folder or one without a "
+                                                "trial log (created before the robot moves)")
     r.add_argument("--obstacle", metavar="SPEC", help="what the robot climbs, for the log (e.g. box:0.15)")
     r.add_argument("--lockstep", action="store_true",
                    help="for `hw emulate --sim`: wait for the board's frame every tick and run ticks back to "
@@ -154,6 +155,28 @@ def _cmd_check(args) -> int:
 
 
 # ---------------------------------------------------------------- run
+def _prepare_log_folder(folder: str) -> None:
+    """Create the ``--log`` folder now, so that a path that cannot take the log fails
+    before the trial runs; a folder that already holds a trial's log is refused (a new
+    trial would overwrite it)."""
+    from pathlib import Path
+
+    from climbcap.errors import ClimbcapError
+
+    from .trial_log import LOG_FILES
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise ClimbcapError(f"--log {folder}: exists and is not a folder")
+    held = [name for name in LOG_FILES if (path / name).exists()]
+    if held:
+        raise ClimbcapError(f"--log {folder}: already holds a trial log ({', '.join(held)}); "
+                            f"give a new folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ClimbcapError(f"--log {folder}: cannot create the folder ({exc.strerror})") from None
+
+
 def _cmd_run(args) -> int:
     from .board import SensorBoard
     from .bus import ServoBus
@@ -163,8 +186,11 @@ def _cmd_run(args) -> int:
     from .plant import HardwarePlant
 
     if args.obstacle is not None:
-        from sim.obstacles import obstacle_kind    # stdlib + the obstacle table; no MuJoCo model built
-        obstacle_kind(args.obstacle)
+        from sim.obstacles import obstacle_kind, parse_obstacle    # the obstacle table; no MuJoCo model built
+        if obstacle_kind(args.obstacle, "--obstacle") is not None:
+            parse_obstacle(args.obstacle)         # every parameter checked, as `climbcap sim` does
+    if args.log:
+        _prepare_log_folder(args.log)             # before the robot moves, not after its trial
     config = load_config(args.config)
     if args.lockstep:
         from .hil import lockstep_config         # no MuJoCo here: that is the emulator's side

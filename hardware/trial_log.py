@@ -37,7 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_trial_log", "read_trial_record", "store_trial", "trial_config_dict"]
+__all__ = ["LOG_FILES", "write_trial_log", "read_trial_record", "store_trial", "trial_config_dict"]
+
+LOG_FILES = ("frames.jsonl", "decisions.csv", "timing.json", "trial.json", "series.npz")
+"""The files :func:`write_trial_log` may write into its folder."""
 
 
 def _finite(x):

@@ -116,6 +116,24 @@ def test_run_writes_a_log_replay_reads(emu, capsys, tmp_path):
     assert header.startswith("time,phase,body_yaw_1")
 
 
+@pytest.mark.parametrize("make, argv, needles", [
+    (lambda d: (d / "afile").write_text("x"), ["--log", "{d}/afile"], ["afile: exists and is not a folder"]),
+    (lambda d: (d / "old").mkdir() or (d / "old" / "frames.jsonl").write_text("{}"), ["--log", "{d}/old"],
+     ["already holds a trial log (frames.jsonl)", "new folder"]),
+    (lambda d: None, ["--obstacle", "box:-1"], ["box.height must be > 0 m"]),
+    (lambda d: None, ["--obstacle", "box:0.15,frob=1"], ["frob"]),
+    (lambda d: None, ["--obstacle", "wall"], ["'wall' is not a known obstacle"]),
+])
+def test_run_refuses_a_bad_log_folder_or_obstacle_before_the_robot_moves(capsys, tmp_path, make, argv, needles):
+    """The log folder and the obstacle are checked before the port is opened (here a path
+    that is no port at all), so a finished trial's log is never lost to them."""
+    make(tmp_path)
+    argv = [a.format(d=tmp_path) for a in argv]
+    code, out, err = run(capsys, "hw", "run", "--port", str(tmp_path / "no-port"), "--config",
+                         str(EXAMPLE_CONFIG), *argv)
+    assert_one_error_line(code, out, err, *needles)
+
+
 def test_emulate_prints_its_ports_and_serves_a_host(capsys, tmp_path):
     proc = subprocess.Popen([CLIMBCAP, "hw", "emulate"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
