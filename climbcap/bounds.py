@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from .design import RobotDesign
-from .gait import PAPER_GAIT, GaitParameters, gait_pose, phase_grid
+from .gait import PAPER_GAIT, GaitParameters, check_gait_fits, gait_pose, phase_grid
 from .model import RobotModel, build_model
 from .rest import RestPose, axis_rotations, rest_on_ground
 from .sampling import KinematicSamples, sample_kinematics
@@ -342,6 +342,7 @@ def climbing_bounds(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, m
     the gait, as under the feedback controller, which commands the head joint itself;
     ``None`` lets the head joint follow the vertical wave too.
     """
+    check_gait_fits(gait, design.limits)
     robot = model_for(design)
     pose, kin, rest = _rest_cycle(robot, gait, samples, head_pitch)
     return _bounds(robot, pose, kin, rest, design.mu if mu is None else _check_mu(mu))
@@ -362,6 +363,7 @@ def analyze(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *, mu: float
     (m): a margin must exceed it to count as stable; ``raise_angles``: head-raise angles sampled in [0, min(pi/2, upper limit)];
     ``head_pitch``: as in :func:`climbing_bounds`.
     """
+    check_gait_fits(gait, design.limits)
     robot = model_for(design)
     mu = design.mu if mu is None else _check_mu(mu)
     pose, kin, rest = _rest_cycle(robot, gait, samples, head_pitch)

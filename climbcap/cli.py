@@ -19,15 +19,14 @@ _DESIGN_HELP = ("design file (TOML) or built-in preset name; default: the paper'
 
 def _load(design_arg: str | None):
     """(design, gait) from a path or preset name; the file's [gait] table if it has one."""
-    from .design_io import load_design, load_gait
+    from .design_io import load_design_and_gait
     from .gait import PAPER_GAIT
     from .presets import PRESETS, preset
     if design_arg is None:
         return preset("paper"), PAPER_GAIT
     if design_arg in PRESETS and not Path(design_arg).exists():
         return preset(design_arg), PAPER_GAIT
-    design = load_design(design_arg)
-    return design, load_gait(design_arg) or PAPER_GAIT
+    return load_design_and_gait(design_arg)
 
 
 def _cm(x: float) -> str:

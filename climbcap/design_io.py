@@ -21,7 +21,7 @@ from .design import (AntennaGeometry, BodyGeometry, HeadGeometry, JointLimits, L
 from .errors import DesignError, DesignFileError
 from .gait import GaitParameters
 
-__all__ = ["load_design", "save_design", "design_from_dict", "design_to_dict",
+__all__ = ["load_design", "load_design_and_gait", "save_design", "design_from_dict", "design_to_dict",
            "load_gait", "gait_from_dict", "with_overrides"]
 
 _PARTS = {"body": BodyGeometry, "head": HeadGeometry, "legs": LegGeometry,
@@ -153,6 +153,20 @@ def load_gait(path: str | Path) -> GaitParameters | None:
         return gait_from_dict(data["gait"])
     except DesignError as exc:
         raise DesignFileError(path, str(exc)) from exc
+
+
+def load_design_and_gait(path: str | Path) -> tuple[RobotDesign, GaitParameters]:
+    """A design file's design and its ``[gait]`` (the paper's gait if it has none),
+    checked together: every gait amplitude within the design's joint limits
+    (:func:`climbcap.gait.check_gait_fits`). Errors name the file and the field."""
+    from .gait import PAPER_GAIT, check_gait_fits
+    design = load_design(path)
+    gait = load_gait(path) or PAPER_GAIT
+    try:
+        check_gait_fits(gait, design.limits)
+    except DesignError as exc:
+        raise DesignFileError(path, str(exc)) from exc
+    return design, gait
 
 
 def save_design(design: RobotDesign, path: str | Path, gait: GaitParameters | None = None) -> Path:

@@ -39,7 +39,8 @@ import numpy as np
 from .design import _number, _non_negative, _positive, _set
 from .errors import DesignError
 
-__all__ = ["GaitParameters", "GaitPose", "GaitTemplate", "gait_pose", "in_stance", "phase_grid", "PAPER_GAIT", "STANCE_TIE"]
+__all__ = ["GaitParameters", "GaitPose", "GaitTemplate", "gait_pose", "in_stance", "phase_grid", "PAPER_GAIT", "STANCE_TIE",
+           "AMPLITUDE_JOINTS", "amplitude_limit", "check_gait_fits"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,34 @@ class GaitParameters:
 PAPER_GAIT = GaitParameters()
 """The gait of the paper's feedback experiments (Theta_leg = pi/6, Theta_body = pi/18,
 A_v = pi/9, xi = 1.5, D = 0.5)."""
+
+AMPLITUDE_JOINTS = {"vertical_amplitude": "body_pitch", "body_amplitude": "body_yaw",
+                    "leg_amplitude": "shoulder", "lift_amplitude": "lift"}
+"""The joint (a :class:`climbcap.design.JointLimits` field) each gait amplitude drives."""
+
+
+def amplitude_limit(limits, name: str) -> float:
+    """The largest value of gait amplitude ``name`` that ``limits`` (a
+    :class:`climbcap.design.JointLimits`) let its joint reach, rad: the nearer end of a
+    joint swung +-amplitude, the upper end for the lift (0 in stance, up in swing)."""
+    lo, hi = getattr(limits, AMPLITUDE_JOINTS[name])
+    return hi if name == "lift_amplitude" else min(-lo, hi)
+
+
+_FIT_TOLERANCE = 1e-6
+"""rad an amplitude may exceed its joint's limit by: an optimizer's bound relaxation (IPOPT
+moves bounds by about 1e-8 relative) is not a gait past the limit."""
+
+
+def check_gait_fits(gait: GaitParameters, limits) -> None:
+    """:class:`DesignError` naming the first amplitude of ``gait`` that would drive its
+    joint past ``limits`` (a :class:`climbcap.design.JointLimits`)."""
+    for name, joint in AMPLITUDE_JOINTS.items():
+        value, top = getattr(gait, name), amplitude_limit(limits, name)
+        if value > top + _FIT_TOLERANCE:
+            raise DesignError(f"gait.{name}", f"must be <= {top:g} rad ({math.degrees(top):.1f} deg), the "
+                              f"design's {joint} limit; got {value:g} rad ({math.degrees(value):.1f} deg)",
+                              value)
 
 
 @dataclass(frozen=True)

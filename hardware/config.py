@@ -185,7 +185,7 @@ def _unknown(path, table: dict, section: str, known) -> None:
 
 
 def _design(path, spec) -> tuple[RobotDesign, GaitParameters]:
-    from climbcap.design_io import load_design, load_gait
+    from climbcap.design_io import load_design_and_gait
     from climbcap.errors import ClimbcapError
     from climbcap.gait import PAPER_GAIT
     from climbcap.presets import PRESETS, preset
@@ -197,7 +197,7 @@ def _design(path, spec) -> tuple[RobotDesign, GaitParameters]:
     if not file.is_absolute() and path is not None:
         file = Path(path).parent / file
     try:
-        return load_design(file), load_gait(file) or PAPER_GAIT
+        return load_design_and_gait(file)
     except ClimbcapError as exc:
         raise ConfigError(path, f"{spec!r}: {exc} (presets: {', '.join(PRESETS)})", "robot.design") from None
 

@@ -48,7 +48,7 @@ import mujoco
 import numpy as np
 
 from climbcap.design import RobotDesign
-from climbcap.gait import PAPER_GAIT, GaitParameters
+from climbcap.gait import PAPER_GAIT, GaitParameters, check_gait_fits
 from controller import CONTROLLER_NAMES as CONTROLLERS
 from controller import CONTROLLER_REVISION, make_controller
 
@@ -98,6 +98,7 @@ class TrialConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value}")
+        check_gait_fits(self.gait, self.design.limits)
 
 
 @dataclass(frozen=True)

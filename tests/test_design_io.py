@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 from climbcap.design import (AntennaGeometry, BodyGeometry, HeadGeometry, JointLimits,
                              LegGeometry, MassDistribution, RobotDesign)
 from climbcap.design_io import (design_from_dict, design_to_dict, gait_from_dict, load_design,
-                                load_gait, save_design, with_overrides)
+                                load_design_and_gait, load_gait, save_design, with_overrides)
 from climbcap.errors import DesignError, DesignFileError
-from climbcap.gait import GaitParameters
+from climbcap.gait import PAPER_GAIT, GaitParameters
 from climbcap.presets import preset
 
 PAPER = preset("paper")
@@ -392,6 +392,24 @@ def test_gait_errors(tmp_path, text, fragments):
     assert message.startswith(f"{path}: ")
     for fragment in fragments:
         assert fragment in message
+
+
+@pytest.mark.parametrize("text, fragments", [
+    ("[gait]\nvertical_amplitude = 100", ["gait.vertical_amplitude must be <= 1.5708 rad (90.0 deg)",
+                                          "body_pitch limit", "5729.6 deg"]),
+    ("[limits]\nlift = [-0.5, 0.9]\n[gait]\nlift_amplitude = 1.0", ["gait.lift_amplitude must be <= 0.9 rad",
+                                                                  "lift limit"]),
+])
+def test_a_gait_past_the_designs_joint_limits_names_the_amplitude(tmp_path, text, fragments):
+    path = write_toml(tmp_path, 'base = "paper"\n' + text + "\n")
+    load_gait(path)                                  # the table alone is a valid gait
+    with pytest.raises(DesignFileError) as info:
+        load_design_and_gait(path)
+    assert str(info.value).startswith(f"{path}: ") and all(f in str(info.value) for f in fragments)
+
+
+def test_load_design_and_gait_defaults_to_the_papers_gait(tmp_path):
+    assert load_design_and_gait(write_toml(tmp_path, 'base = "paper"\n')) == (PAPER, PAPER_GAIT)
 
 
 def test_load_gait_file_errors(tmp_path):

@@ -9,7 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from climbcap import PAPER_GAIT, GaitParameters, gait_pose, phase_grid
-from climbcap.gait import GaitTemplate
+import pytest
+
+from climbcap.design import JointLimits
+from climbcap.errors import DesignError
+from climbcap.gait import AMPLITUDE_JOINTS, GaitTemplate, amplitude_limit, check_gait_fits
 
 gaits = st.builds(GaitParameters, leg_amplitude=st.floats(0, 1), body_amplitude=st.floats(0, 1),
                   vertical_amplitude=st.floats(0, 1), wave_number=st.floats(0.2, 3),
@@ -72,3 +76,32 @@ def test_coordination_of_contact_and_body_phase():
     start = (PAPER_GAIT.wave_number / N + 0.5) * np.pi
     pose = gait_pose(PAPER_GAIT, N, np.array([start - 1e-6, start + 1e-6]))
     assert not pose.stance[0, 0, 0] and pose.stance[1, 0, 0]
+
+
+def _limits(draw_pairs):
+    return JointLimits(**{joint: (-lo, hi) for joint, (lo, hi) in draw_pairs.items()})
+
+
+limit_sets = st.fixed_dictionaries({joint: st.tuples(st.floats(0.01, 2), st.floats(0.01, 2))
+                                    for joint in ("body_yaw", "body_pitch", "shoulder", "lift")}).map(_limits)
+
+
+@settings(max_examples=200)
+@given(gaits, limit_sets)
+def test_a_gait_fits_its_joints_exactly_when_every_amplitude_is_within_reach(gait, limits):
+    """Law: check_gait_fits passes iff each amplitude is at most what its joint can reach
+    (the nearer end of a joint swung +-amplitude; the upper end for the lift), and when it
+    fails it names the first amplitude (in AMPLITUDE_JOINTS order) that is past it."""
+    over = [name for name in AMPLITUDE_JOINTS if getattr(gait, name) > amplitude_limit(limits, name) + 1e-6]
+    if not over:
+        check_gait_fits(gait, limits)
+    else:
+        with pytest.raises(DesignError) as info:
+            check_gait_fits(gait, limits)
+        assert info.value.field == f"gait.{over[0]}" and AMPLITUDE_JOINTS[over[0]] in str(info.value)
+
+
+def test_the_paper_gait_fits_the_paper_limits_and_a_doubled_lift_does_not():
+    check_gait_fits(PAPER_GAIT, JointLimits())
+    with pytest.raises(DesignError, match="gait.lift_amplitude must be <= 1.5708 rad"):
+        check_gait_fits(PAPER_GAIT.replace(lift_amplitude=2 * PAPER_GAIT.lift_amplitude), JointLimits())

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..design import RobotDesign
-from ..gait import PAPER_GAIT, GaitParameters
+from ..gait import PAPER_GAIT, GaitParameters, amplitude_limit
 from ..symbolic import DESIGN_PARAMETERS, GAIT_PARAMETERS, parameter_values
 from ._result import OptimizeResult
 from ._search import OptimizationError, Problem, solve_problem
@@ -27,19 +27,12 @@ _DESIGN_SCALE = (0.5, 1.5)
 """Default box of a design parameter: from half to one and a half times its value."""
 
 
-def _amplitude_limit(design: RobotDesign, name: str) -> float:
-    lim = design.limits
-    joint = {"vertical_amplitude": lim.body_pitch, "leg_amplitude": lim.shoulder,
-             "body_amplitude": lim.body_yaw, "lift_amplitude": lim.lift}[name]
-    return min(-joint[0], joint[1]) if name != "lift_amplitude" else joint[1]
-
-
 def gait_bounds(design: RobotDesign, name: str, *, paper_limit: bool = True):
     """Default box ``(lower, upper, (lower note, upper note))`` of a gait parameter."""
     if name in _GAIT_RANGES:
         lo, hi = _GAIT_RANGES[name]
         return lo, hi, ("default range", "default range")
-    hi = _amplitude_limit(design, name)
+    hi = amplitude_limit(design.limits, name)
     note = "joint range"
     if name == "vertical_amplitude" and paper_limit and PAPER_VERTICAL_LIMIT < hi:
         hi, note = PAPER_VERTICAL_LIMIT, "paper's limit A_v <= 2 pi/9"

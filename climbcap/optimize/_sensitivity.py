@@ -77,7 +77,10 @@ def _jacobian_function(N: int, electronics_segment: int, mirror: bool, samples: 
 def sensitivities(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *,
                   samples: int = 24) -> Sensitivities:
     """d(H_max, b1, H', h0, L_c, L_h, L)/dp for every continuous design and gait
-    parameter (:data:`climbcap.symbolic.PARAMETERS`), exact on the current piece."""
+    parameter (:data:`climbcap.symbolic.PARAMETERS`), exact on the current piece: the
+    supports, the phase of each maximum and the binding bound of the point given. Where
+    pieces meet (a foot exactly at lift-off, as with xi = 1 and D = 0.5, ties with the
+    stance feet as a support) the slope is that tie's, which may hold on neither side."""
     top = min(math.pi / 2, design.limits.body_pitch[1])
     J = _jacobian_function(design.n_segments, design.masses.electronics_segment, gait.mirror,
                            samples, top)

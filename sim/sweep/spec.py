@@ -567,7 +567,7 @@ def load_base_design(value, base_dir: Path | None = None, path=None):
     """The base design, gait and source of a spec's ``design`` entry (a preset name, a
     design file, or None for the paper's robot); :class:`SweepSpecError` names the entry
     if it is neither. ``base_dir`` resolves a relative file; ``path`` is the spec file."""
-    from climbcap.design_io import load_design, load_gait
+    from climbcap.design_io import load_design_and_gait
     from climbcap.errors import DesignFileError
     from climbcap.gait import PAPER_GAIT
     from climbcap.presets import PRESETS, preset
@@ -585,7 +585,7 @@ def load_base_design(value, base_dir: Path | None = None, path=None):
         raise SweepSpecError("design", f"{value!r} is neither a built-in preset ({', '.join(sorted(PRESETS))}) "
                              f"nor a design file (no {file})", path)
     try:
-        return load_design(file), load_gait(file) or PAPER_GAIT, str(file)
+        return (*load_design_and_gait(file), str(file))
     except DesignFileError as exc:
         raise SweepSpecError("design", f"is invalid: {exc}", path) from None
 
