@@ -230,6 +230,13 @@ def test_optimize_cli_bad_input_is_one_line(capsys):
     assert code == 2 and "NAME=LOWER:UPPER" in err
 
 
+@pytest.mark.parametrize("flags", [["--mass-budget", "0.1"], ["--per-kg"], ["--segments", "4-6"]])
+def test_design_only_options_are_refused_by_a_gait_optimization(capsys, flags):
+    """A gait optimization keeps the design: a mass budget below its 1.51 kg is not met by
+    any gait, and was silently ignored."""
+    assert_one_error_line(*run(capsys, "optimize", "gait", *flags), flags[0], "optimize design", "1.510 kg")
+
+
 def test_bounds_sensitivities_text_and_json(capsys):
     code, out, _ = run(capsys, "bounds", "--sensitivities")
     assert code == 0 and "dH_max/dp" in out and "head.length" in out

@@ -120,6 +120,13 @@ def _cmd_optimize(args) -> int:
     bounds = dict(args.bounds or [])
     kwargs = {} if args.vary is None else {"vary": args.vary}
     if args.what == "gait":
+        ignored = [flag for flag, given in (("--mass-budget", args.mass_budget is not None),
+                                            ("--per-kg", args.per_kg), ("--segments", args.segments is not None))
+                   if given]
+        if ignored:
+            from ..errors import ClimbcapError
+            raise ClimbcapError(f"{', '.join(ignored)}: for `climbcap optimize design`; a gait "
+                                f"optimization keeps the design (and its {design.total_mass:.3f} kg) as it is")
         result = optimize_gait(design, gait, bounds=bounds, margin=args.margin,
                                paper_limit=not args.no_paper_limit,
                                torque_fraction=args.torque_fraction, **kwargs)
@@ -169,8 +176,8 @@ def add_optimize_parser(sub) -> None:
     p.add_argument("--torque-fraction", type=_number("fraction of stall", positive=True),
                    help="head-raise torque at most this fraction of the servo's stall torque "
                         "(design default 0.8; gait: off)")
-    p.add_argument("--mass-budget", type=_number("kg", positive=True), help="total mass cap, kg")
-    p.add_argument("--per-kg", action="store_true", help="maximize H_max per kg of robot")
+    p.add_argument("--mass-budget", type=_number("kg", positive=True), help="total mass cap, kg (design)")
+    p.add_argument("--per-kg", action="store_true", help="maximize H_max per kg of robot (design)")
     p.add_argument("--segments", type=_segments, metavar="4-8",
                    help="segment counts to enumerate (design)")
     p.add_argument("--save", metavar="FILE.toml", help="write the optimized design and gait")
