@@ -583,6 +583,9 @@ def _cmd_reproduce(args) -> int:
         raise _error("--scenarios names no scenario")
     for name in names:
         scenario(name)                      # unknown names fail before anything runs
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise _error(f"--scenarios names {', '.join(repeated)} more than once")
     from .reproduce import FEEDBACK_CONTROLLERS
     if args.feedback not in FEEDBACK_CONTROLLERS:
         raise _error(f"--feedback must be one of {', '.join(FEEDBACK_CONTROLLERS)}, got {args.feedback!r}")

@@ -36,6 +36,7 @@ def test_reproduce_writes_the_table_and_resumes(tmp_path, capsys):
     (["--trials", "2.5"], "--trials"),
     (["--workers", "0"], "--workers"),
     (["--scenarios", ","], "names no scenario"),
+    (["--scenarios", "open-loop-box-5,box-15,open-loop-box-5"], "names open-loop-box-5 more than once"),
     (["--feedback", "open-loop"], "--feedback"),
 ])
 def test_bad_input_is_one_line(tmp_path, capsys, argv, needle):
