@@ -47,10 +47,15 @@ MAX_SEGMENTS = 40
 
 
 # ---------------------------------------------------------------- validation helpers
+def _in_unit(unit: str) -> str:
+    """" in m", " (dimensionless)" or "" (no unit) for a rule's wording."""
+    return "" if not unit else f" {unit}" if unit.startswith("(") else f" in {unit}"
+
+
 def _number(section: str, name: str, value: Any, unit: str) -> float:
     where = f"{section}.{name}" if section else name
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise DesignError(where, f"must be a number in {unit}, got {value!r}", value)
+        raise DesignError(where, f"must be a number{_in_unit(unit)}, got {value!r}", value)
     value = float(value)
     if not math.isfinite(value):
         raise DesignError(where, f"must be finite, got {value}", value)
@@ -61,7 +66,7 @@ def _positive(section: str, name: str, value: Any, unit: str) -> float:
     value = _number(section, name, value, unit)
     if value <= 0.0:
         where = f"{section}.{name}" if section else name
-        raise DesignError(where, f"must be > 0 {unit}, got {value:g}", value)
+        raise DesignError(where, f"must be > 0{' ' + unit if unit else ''}, got {value:g}", value)
     return value
 
 
@@ -69,7 +74,7 @@ def _non_negative(section: str, name: str, value: Any, unit: str) -> float:
     value = _number(section, name, value, unit)
     if value < 0.0:
         where = f"{section}.{name}" if section else name
-        raise DesignError(where, f"must be >= 0 {unit}, got {value:g}", value)
+        raise DesignError(where, f"must be >= 0{' ' + unit if unit else ''}, got {value:g}", value)
     return value
 
 

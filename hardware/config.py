@@ -167,14 +167,15 @@ def _section(path, data: dict, name: str) -> dict:
     return value
 
 
-def _number(path, table: dict, section: str, key: str, default, lo=None, hi=None, integer=False):
+def _number(path, table: dict, section: str, key: str, default, lo=None, hi=None, integer=False, unit=""):
     value = table.get(key, default)
     name = f"{section}.{key}"
     if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
         raise ConfigError(path, f"must be {'an integer' if integer else 'a number'}, got {value!r}", name)
     if not math.isfinite(value) or (lo is not None and value < lo) or (hi is not None and value > hi):
-        rng = f"{lo}..{hi}" if hi is not None else f">= {lo}"
-        raise ConfigError(path, f"must be in {rng}, got {value!r}", name)
+        rule = (f"in {lo}..{hi}" if lo is not None and hi is not None else f">= {lo}" if lo is not None
+                else f"<= {hi}" if hi is not None else "finite")
+        raise ConfigError(path, f"must be {rule}{' ' + unit if unit else ''}, got {value!r}", name)
     return value
 
 
@@ -241,9 +242,11 @@ def parse_config(data: dict[str, Any], path: str | Path | None = None) -> RobotC
     known = ("rate_hz", "sensor_timeout_ms", "bus_timeout_ms", "hold_ms", "overload_percent", "overload_ms")
     _unknown(path, lp, "loop", known)
     defaults = LoopSettings()
-    loop = LoopSettings(*(float(_number(path, lp, "loop", k, getattr(defaults, k), lo=0)) for k in known))
-    if not 1 <= loop.rate_hz <= 1000:
-        raise ConfigError(path, f"must be in 1..1000 Hz, got {loop.rate_hz}", "loop.rate_hz")
+
+    def loop_value(key):
+        lo, hi, unit = (1, 1000, "Hz") if key == "rate_hz" else (0, None, "")
+        return float(_number(path, lp, "loop", key, getattr(defaults, key), lo, hi, unit=unit))
+    loop = LoopSettings(*(loop_value(k) for k in known))
 
     js = _section(path, data, "joints")
     missing = [n for n in layout.names if n not in js]

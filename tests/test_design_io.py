@@ -268,7 +268,7 @@ def test_not_utf8(tmp_path):
 
 
 @pytest.mark.parametrize("text, fragments", [
-    ('mu = "high"', ["mu must be a number", "'high'"]),
+    ('mu = "high"', ["mu must be a number (dimensionless), got 'high'"]),
     ("mu = true", ["mu must be a number", "True"]),
     ("n_segments = 6.0", ["n_segments must be an integer from 2 to 40", "6.0"]),
     ('n_segments = "6"', ["n_segments must be an integer"]),
@@ -381,6 +381,8 @@ def test_no_gait_table(tmp_path):
     ("[gait]\nstride = 0.1", ["gait.stride is not a known field of [gait]"]),
     ("[gait]\nduty_factor = 1.5", ["gait.duty_factor must be in (0, 1)"]),
     ("[gait]\nleg_amplitude = -0.2", ["gait.leg_amplitude must be >= 0 rad"]),
+    ('[gait]\nwave_number = "x"', ["gait.wave_number must be a number, got 'x'"]),
+    ("[gait]\nwave_number = 0", ["gait.wave_number must be > 0, got 0"]),
     ('[gait]\nmirror = "yes"', ["gait.mirror must be true or false"]),
     ("gait = 3", ["gait must be a table"]),
 ])

@@ -77,6 +77,9 @@ def test_model_mismatch(emu, capsys, tmp_path):
     ("lift_5_right = {", "lift_6_right = {", ("has no servo for 1 joint(s)", "lift_5_right")),
     ("min_deg = -45, max_deg = 45 }", "min_deg = -45, max_deg = 60 }", ("joints.body_yaw_1.max_deg", "above the design's limit 45 deg")),
     ("rate_hz = 100", 'rate_hz = "fast"', ("loop.rate_hz must be a number",)),
+    ("rate_hz = 100", "rate_hz = nan", ("loop.rate_hz must be in 1..1000 Hz, got nan",)),
+    ("rate_hz = 100", "rate_hz = 5000", ("loop.rate_hz must be in 1..1000 Hz, got 5000",)),
+    ("min_deg = -45, max_deg = 45 }", "min_deg = nan, max_deg = 45 }", ("joints.body_yaw_1.min_deg must be finite, got nan",)),
     ("baudrate = 1000000", "baudrate = 1000001", ("bus.baudrate must be a rate dynamixel-sdk can open",)),
     ('model = "2XL430-W250"', 'model = "AX-12"', ("unknown servo model 'AX-12'",)),
 ])
