@@ -153,13 +153,17 @@ def _mu(text: str) -> float:
     return value
 
 
+_MAX_SAMPLES = 3600
+"""Most gait phases ``bounds --samples`` takes (memory grows about 10 kB per phase)."""
+
+
 def _samples(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 4:
-        raise argparse.ArgumentTypeError(f"must be >= 4, got {value}")
+    if not 4 <= value <= _MAX_SAMPLES:
+        raise argparse.ArgumentTypeError(f"must be in 4..{_MAX_SAMPLES} (every 0.1 deg), got {value}")
     return value
 
 
@@ -179,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("design", nargs="?", help=_DESIGN_HELP)
     p.add_argument("--mu", type=_mu, help="foot/ground friction coefficient (default: the design's)")
     p.add_argument("--samples", type=_samples, default=24,
-                   help="gait phases sampled per cycle (default 24, every 15 deg)")
+                   help="gait phases sampled per cycle, 4 to 3600 (default 24, every 15 deg)")
     p.add_argument("--sensitivities", action="store_true",
                    help="also dH_max/dp for every design and gait parameter (CasADi automatic "
                         "differentiation), largest effect first")

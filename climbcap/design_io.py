@@ -130,6 +130,9 @@ def _read_toml(path: str | Path) -> dict[str, Any]:
     except UnicodeDecodeError:
         raise DesignFileError(path, "is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
+        if text.lstrip().startswith(b"{"):
+            raise DesignFileError(path, "looks like JSON; design files are TOML (`climbcap design "
+                                        "show` without --json writes one)") from None
         raise DesignFileError(path, f"TOML syntax error: {exc}") from None
 
 

@@ -43,7 +43,7 @@ def add_hw_parser(subparsers) -> argparse.ArgumentParser:
                                    "measure the sensor board's frame rate. Changes nothing on the servos "
                                    "(unless --reboot).")
     _common(c)
-    c.add_argument("--seconds", type=_positive, default=1.0, help="how long to measure the sensor stream (s)")
+    c.add_argument("--seconds", type=_positive, default=1.0, help="how long to measure the sensor stream, s (default 1)")
     c.add_argument("--reboot", action="store_true", help="REBOOT servos that report a hardware error")
     c.set_defaults(func=_cmd_check)
 
@@ -76,8 +76,8 @@ def add_hw_parser(subparsers) -> argparse.ArgumentParser:
     e.add_argument("--config", metavar="ROBOT_TOML", help="robot configuration (default: hardware/robot_example.toml)")
     e.add_argument("--sim", metavar="OBSTACLE", help="back the emulator with a simulated trial, e.g. box:0.15 "
                                                      "or none for flat ground")
-    e.add_argument("--cycles", type=_positive, default=14.0, help="cycles of the simulated trial (with --sim)")
-    e.add_argument("--seed", type=int, default=0, help="seed of the simulated trial (with --sim)")
+    e.add_argument("--cycles", type=_positive, default=14.0, help="cycles of the simulated trial (with --sim; default 14)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the simulated trial (with --sim; default 0)")
     e.add_argument("--pace", action="store_true", help="delay replies by the time their bytes take on the wire "
                                                        "at [bus] baudrate")
     e.set_defaults(func=_cmd_emulate)

@@ -242,6 +242,7 @@ def test_unknown_field(tmp_path, capsys, text, field):
     (["--mu", "inf"], "argument --mu"),
     (["--mu", "abc"], "argument --mu"),
     (["--samples", "2"], "argument --samples"),
+    (["--samples", "100000"], "must be in 4..3600"),
     (["--samples", "4.5"], "argument --samples"),
     (["--samples", "many"], "argument --samples"),
     (["--frobnicate"], "unrecognized arguments"),

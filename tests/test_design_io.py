@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import subprocess
 import sys
@@ -259,6 +260,14 @@ def test_toml_syntax_error(tmp_path):
         base = "paper"
         mu = = 0.5
     """), "TOML syntax error")
+
+
+def test_a_json_design_is_named_as_such(tmp_path):
+    """`climbcap design show --json` output given back as a design file."""
+    path = tmp_path / "d.json"
+    path.write_text(json.dumps(design_to_dict(PAPER)))
+    with pytest.raises(DesignFileError, match=r"looks like JSON; design files are TOML"):
+        load_design(path)
 
 
 def test_not_utf8(tmp_path):

@@ -63,7 +63,7 @@ def add_sweep_parsers(subparsers) -> None:
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="show the progress bar (default: when stderr is a terminal)")
-    bar.add_argument("--no-progress", dest="progress", action="store_false")
+    bar.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_cmd_sweep)
 
@@ -74,8 +74,8 @@ def add_sweep_parsers(subparsers) -> None:
                         description="One row per trial: its axis values, outcome, reason, metrics, "
                                     "bookkeeping and configuration (JSON) (pandas; pyarrow for Parquet).")
     e.add_argument("db", help="results database")
-    e.add_argument("--csv", metavar="FILE", help="write CSV")
-    e.add_argument("--parquet", metavar="FILE", help="write Parquet")
+    e.add_argument("--csv", metavar="FILE", help="write CSV (give this or --parquet)")
+    e.add_argument("--parquet", metavar="FILE", help="write Parquet (give this or --csv)")
     e.set_defaults(func=_cmd_export)
 
     q = subparsers.add_parser("report", help="success rate vs height beside the predicted bound",
