@@ -133,9 +133,20 @@ class SensorBoard:
             return float("inf")
         return (time.monotonic() if now is None else now) - self.latest_time
 
+    def drain(self) -> int:
+        """Read and decode everything waiting in the port now; the good frames."""
+        good = self.poll()
+        while self.ser.in_waiting:
+            good += self.poll()
+        return good
+
     def measure_rate(self, seconds: float = 1.0) -> float:
-        """Good frames per second over ``seconds`` (for ``climbcap hw check``)."""
-        self.poll()
+        """Good frames per second over ``seconds`` (for ``climbcap hw check``), with
+        :attr:`stats` counting that window only. What waited in the port first (a backlog,
+        and frames the port's buffer dropped while nobody read it) is drained and not
+        counted: it would inflate the rate and count as lost and bad on a healthy link."""
+        self.drain()
+        self.stats = BoardStats()
         n0, t0 = self.stats.frames, time.monotonic()
         while time.monotonic() - t0 < seconds:
             self.wait_new(0.05)
