@@ -51,6 +51,19 @@ under a controller that reads simulated FSR and capacitance counts. Prints the o
 the time to success, the highest head height, where the head ended vs the obstacle's
 far edge, the speed, and the wall time; --plot, --video and --view show the trial."""
 
+OBSTACLE_PARAMETERS = {
+    "box": ("height", "length", "width", "friction"),
+    "cylinders": ("height", "tube_diameter", "base_tubes", "tube_length", "friction", "layers"),
+    "two-boxes": ("first", "second", "gap", "length", "width", "beams", "beam_width", "beam_thickness",
+                  "beam_pitch", "beam_friction", "friction"),
+    "pile": ("width", "length", "max_height", "diameter", "piece_length", "count", "density", "jitter",
+             "friction", "rolling_friction"),
+    "pipe": ("length", "radius", "rocks", "rock_size", "staves", "thickness", "full", "rock_shape", "rock_rest",
+             "free_rocks", "rock_density", "lateral", "friction", "rock_friction"),
+}
+"""Each obstacle kind's spec parameters in positional order, for ``--help`` without loading
+MuJoCo (a test holds it to :meth:`sim.obstacles.Box.parameters` and the others)."""
+
 _EPILOG = """\
 obstacles (--obstacle NAME or a spec string NAME:PARAMS, see sim/obstacles.py):
   box        the paper's box, 45 cm long; --height sets height (default 0.10 m)
@@ -61,6 +74,8 @@ obstacles (--obstacle NAME or a spec string NAME:PARAMS, see sim/obstacles.py):
   none, flat flat ground
   e.g. --obstacle box:0.15, --obstacle "cylinders:height=0.25,layers=nearest",
        --obstacle "pile:piece_length=uniform(0.05,0.15)"
+  PARAMS: positional values first, in this order, then key=value pairs:
+{parameters}
 
 scenarios (--scenario NAME; the paper's result in brackets):
 {scenarios}
@@ -90,13 +105,17 @@ def add_sim_parser(subparsers) -> argparse.ArgumentParser:
     outcomes = "\n".join(textwrap.fill(text, 88, initial_indent=f"  {name:{width}} ",
                                         subsequent_indent=" " * (width + 3))
                          for name, text in OUTCOMES.items())
+    parameters = "\n".join(textwrap.fill(", ".join(names), 88, initial_indent=f"    {kind:11}",
+                                          subsequent_indent=" " * 15)
+                            for kind, names in OBSTACLE_PARAMETERS.items())
     from .scenarios import SCENARIOS
     scenarios = "\n".join(textwrap.fill(f"{sc.description} [{sc.paper}]", 88,
                                          initial_indent=f"  {name:22} ", subsequent_indent=" " * 25)
                            for name, sc in SCENARIOS.items())
     p = subparsers.add_parser(
         "sim", help="simulate one climbing trial (MuJoCo)",
-        description=_DESCRIPTION, epilog=_EPILOG.format(controllers=controllers, scenarios=scenarios, outcomes=outcomes),
+        description=_DESCRIPTION, epilog=_EPILOG.format(controllers=controllers, scenarios=scenarios, outcomes=outcomes,
+                                                       parameters=parameters),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--design", metavar="DESIGN",
                    help="design file (TOML) or built-in preset name; default: the paper's robot "

@@ -220,6 +220,16 @@ def test_help_explains_obstacles_controllers_and_outcomes(capsys):
     assert set(HEIGHT_FIELDS) | set(_NO_HEIGHT) == set(OBSTACLES)
 
 
+def test_help_lists_each_obstacles_parameters_in_positional_order(capsys):
+    """The help's table (static, so the parser loads no MuJoCo) is the obstacles' own."""
+    from sim.cli import OBSTACLE_PARAMETERS
+    from sim.obstacles import OBSTACLES
+    assert {kind: list(names) for kind, names in OBSTACLE_PARAMETERS.items()} == \
+        {kind: cls.parameters() for kind, cls in OBSTACLES.items()}
+    code, out, _ = run(capsys, "sim", "--help")
+    assert code == 0 and "    box        height, length, width, friction" in out
+
+
 def test_top_level_help_lists_sim_and_stays_light(capsys):
     code, out, _ = run(capsys, "--help")
     assert code == 0 and "sim" in out and "simulate one climbing trial" in out
