@@ -48,6 +48,7 @@ class SensorBoard:
         """``time.monotonic()`` when :attr:`latest` arrived."""
         self.stats = BoardStats()
         self._count = 0
+        self._board_times: list[int] | None = None     # board clock of each frame, while measuring
 
     def open(self) -> "SensorBoard":
         import serial
@@ -109,6 +110,8 @@ class SensorBoard:
                 if gap < 0x8000:
                     self.stats.lost += gap
             self.latest, self.latest_time = frame, now
+            if self._board_times is not None:
+                self._board_times.append(frame.board_time_us)
             self.stats.frames += 1
             self._count += 1
             good += 1
@@ -133,21 +136,42 @@ class SensorBoard:
             return float("inf")
         return (time.monotonic() if now is None else now) - self.latest_time
 
-    def drain(self) -> int:
-        """Read and decode everything waiting in the port now; the good frames."""
+    def drain(self, quiet: float = 0.002, limit: float = 1.0) -> int:
+        """Read and decode what waited in the port; the good frames. A port may hand a
+        backlog over in pieces (a pseudo-terminal refills 4 KB at a time), so this reads
+        until, ``quiet`` s after a read, no more than the stream's own trickle (one
+        :data:`_MAX_BLOCK`) waits, or ``limit`` s have passed."""
         good = self.poll()
-        while self.ser.in_waiting:
+        deadline = time.monotonic() + limit
+        while time.monotonic() < deadline:
+            time.sleep(quiet)
+            if self.ser.in_waiting <= _MAX_BLOCK:
+                break
             good += self.poll()
-        return good
+        return good + self.poll()
 
     def measure_rate(self, seconds: float = 1.0) -> float:
         """Good frames per second over ``seconds`` (for ``climbcap hw check``), with
-        :attr:`stats` counting that window only. What waited in the port first (a backlog,
-        and frames the port's buffer dropped while nobody read it) is drained and not
-        counted: it would inflate the rate and count as lost and bad on a healthy link."""
+        :attr:`stats` counting that window only.
+
+        What waited in the port first (a backlog, and frames the port's buffer dropped
+        while nobody read it) is drained and not counted. Some of a backlog can still
+        arrive in the window, in a burst, so the rate is the lower of two: the frames
+        that arrived per second of host time, and per second of the board's own clock
+        (``board_time_us``) over the same frames. A burst of old frames inflates the
+        first, and a board that stopped after the backlog leaves the first low."""
         self.drain()
         self.stats = BoardStats()
-        n0, t0 = self.stats.frames, time.monotonic()
-        while time.monotonic() - t0 < seconds:
-            self.wait_new(0.05)
-        return (self.stats.frames - n0) / (time.monotonic() - t0)
+        self._board_times = []
+        t0 = time.monotonic()
+        try:
+            while time.monotonic() - t0 < seconds:
+                self.wait_new(0.05)
+            host = self.stats.frames / (time.monotonic() - t0)
+            times = self._board_times
+        finally:
+            self._board_times = None
+        if len(times) < 2:
+            return host
+        span_us = sum((b - a) & 0xFFFFFFFF for a, b in zip(times, times[1:]))   # the 32-bit clock wraps
+        return min(host, (len(times) - 1) / (span_us * 1e-6)) if span_us > 0 else host

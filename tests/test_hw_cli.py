@@ -89,18 +89,25 @@ def test_malformed_config(capsys, tmp_path, old, new, needles):
     assert_one_error_line(code, out, err, str(cfg), *needles)
 
 
-def test_the_sensor_rate_counts_the_measured_window_not_the_backlog(emu):
+@pytest.mark.parametrize("drained", [True, False])
+def test_the_sensor_rate_counts_the_measured_window_not_the_backlog(emu, monkeypatch, drained):
     """Frames that waited in the port since it was opened (as while `hw check` talks to
-    the servos) are drained first: they inflated the rate (about 490 frames/s from a
-    200 frames/s board after 1 s unread) and, once the buffer overflowed, read as lost."""
+    the servos) inflated the rate: about 490 frames/s from a 200 frames/s board after 1 s
+    unread, and after longer they read as lost. They are drained first; and where some
+    still arrive in the window (here: not drained at all), the board's own clock holds
+    the rate to the frames' real pace."""
     import time
 
     from hardware.board import SensorBoard
     with SensorBoard(emu.board_path, example_config().board.baudrate) as board:
+        if not drained:
+            monkeypatch.setattr(board, "drain", lambda: 0)
         time.sleep(1.0)
         rate = board.measure_rate(0.3)
-    assert 0.7 * emu.board.rate < rate < 1.3 * emu.board.rate
-    assert (board.stats.lost, board.stats.bad) == (0, 0) and board.stats.frames > 0
+    assert 0.7 * emu.board.rate < rate < 1.3 * emu.board.rate, (rate, board.stats)
+    assert board.stats.bad == 0 and board.stats.frames > 0
+    if drained:
+        assert board.stats.lost == 0
 
 
 def test_missing_config(capsys, tmp_path):
