@@ -28,6 +28,13 @@ applied here and nowhere else:
   return value, so an instruction whose parameters hold ``FF FF FD`` goes out unstuffed
   (its length and CRC computed without the stuffing byte); :func:`packet_handler`
   returns a subclass whose ``addStuffing`` works in place;
+* **late replies taken for answers**: the SDK matches a status packet to its instruction
+  by ID alone, so a reply that comes after the host gave up on it answers the next
+  instruction to that servo: a WRITE's status read as a 1-byte value (its CRC), a
+  failure inside the SDK for a longer one, and, once a retry has taken the late reply,
+  every later answer one behind. Single-servo transactions here check the reply's
+  length against the instruction (a wrong one is retried like a corrupt one), and a
+  transaction that needed a retry waits out its other try's reply before returning;
 * **unsigned values**: the SDK returns registers unsigned; signed ones are converted.
 
 All bus I/O happens on the calling thread (the real-time loop's); the class is not
@@ -37,6 +44,7 @@ thread-safe. Positions are raw ticks here; :mod:`hardware.plant` converts to rad
 from __future__ import annotations
 
 import select
+import struct
 import termios
 import time
 from dataclasses import dataclass, field
@@ -46,6 +54,7 @@ import numpy as np
 from .config import RobotConfig
 from .control_table import (ADDR, OPERATING_MODE_POSITION, describe_hardware_error, model_by_number, signed)
 from .errors import BusError, ModelMismatchError, PortError, ServoError
+from .protocol import INST
 
 __all__ = ["ServoBus", "BusState", "PingResult", "StartupReport", "QuietPortHandler", "packet_handler", "POLL_S",
            "READ_ADDRESS", "READ_LENGTH", "WATCHDOG_CHECK_FRACTION", "wire_time"]
@@ -61,6 +70,11 @@ makes the next per-tick read also read every servo's Bus Watchdog register (a tr
 one reads -1). The registers decide, not the host's clock, whose pace may differ from
 the servos'; a healthy loop has no such gap and never pays for the read."""
 _RX_TIMEOUT, _RX_CORRUPT = -3001, -3002        # dynamixel_sdk.COMM_RX_TIMEOUT / COMM_RX_CORRUPT
+_RX_MISFIT = -3901
+"""A status packet with the wrong number of parameters for the instruction (this module's
+result code, not the SDK's)."""
+_RETRIED = (_RX_TIMEOUT, _RX_CORRUPT, _RX_MISFIT)
+_PING, _READ, _WRITE, _REBOOT = (INST[name] for name in ("PING", "READ", "WRITE", "REBOOT"))
 
 
 _DRAIN_S = 0.005
@@ -249,21 +263,41 @@ class ServoBus:
             self.port.is_using = False
 
     def _result(self, result: int) -> str:
+        if result == _RX_MISFIT:
+            return "status packet of the wrong length for the instruction (a late reply to an earlier one?)"
         return self.ph.getTxRxResult(result).replace("[TxRxResult] ", "")
 
     def joint(self, dxl_id: int) -> str:
         return self._names.get(dxl_id, "?")
 
     # ------------------------------------------------------------ single-servo access
-    def _retry(self, fn, *args):
-        """An SDK transaction, tried up to :attr:`attempts` times while the reply times out
-        or is corrupt (a noisy cable, a busy host); other results return at once."""
+    def _transaction(self, dxl_id: int, instruction: int, params: bytes, reply_params: int):
+        """One instruction to one servo and its status packet, through the SDK's
+        ``txRxPacket``: ``(reply parameters, result, error byte)``, the result
+        :data:`_RX_MISFIT` when the status does not hold ``reply_params`` bytes."""
+        n = len(params)
+        tx = [0] * (10 + n)             # header (4), ID, LENGTH (2), INST, params, CRC (2)
+        tx[4], tx[5], tx[6], tx[7] = dxl_id, (n + 3) & 0xFF, (n + 3) >> 8, instruction
+        tx[8:8 + n] = params
+        rx, result, error = self._call(self.ph.txRxPacket, self.port, tx)
+        if result != 0:
+            return b"", result, error
+        if rx[5] | (rx[6] << 8) != reply_params + 4:    # LENGTH: INST, ERR, params, CRC (2)
+            return b"", _RX_MISFIT, error
+        return bytes(rx[9:9 + reply_params]), result, error
+
+    def _retry(self, instruction: int, dxl_id: int, params: bytes = b"", reply_params: int = 0):
+        """:meth:`_transaction`, tried up to :attr:`attempts` times while the reply times
+        out, is corrupt or has the wrong length (a noisy cable, a busy host, a late reply);
+        other results return at once. After a retry the other tries' replies are waited
+        out: the one taken may have been an earlier try's."""
         for attempt in range(self.attempts):
             if attempt:
                 self.drain()
-            out = self._call(fn, *args)
-            result = out[1] if isinstance(out, tuple) and len(out) == 3 else out[0]
-            if result not in (_RX_TIMEOUT, _RX_CORRUPT):
+            out = self._transaction(dxl_id, instruction, params, reply_params)
+            if out[1] not in _RETRIED:
+                if attempt:
+                    self.drain()
                 return out
         return out
 
@@ -276,25 +310,30 @@ class ServoBus:
         self._call(self.port.clearPort)
 
     def ping(self, dxl_id: int) -> PingResult:
-        model, result, error = self._retry(self.ph.ping, self.port, dxl_id)
+        data, result, error = self._retry(_PING, dxl_id, reply_params=3)
         if result != 0:
             return PingResult(self.joint(dxl_id), dxl_id, False, message=self._result(result))
-        return PingResult(self.joint(dxl_id), dxl_id, True, model, 0)
+        return PingResult(self.joint(dxl_id), dxl_id, True, data[0] | (data[1] << 8), data[2])
 
     def read(self, dxl_id: int, name: str, size: int) -> int:
         """One register by name (signed where it is), raising :class:`ServoError`."""
-        fn = {1: self.ph.read1ByteTxRx, 2: self.ph.read2ByteTxRx, 4: self.ph.read4ByteTxRx}[size]
-        value, result, error = self._retry(fn, self.port, dxl_id, ADDR[name])
+        data, result, error = self._retry(_READ, dxl_id, struct.pack("<HH", ADDR[name], size), size)
         if result != 0:
             raise ServoError(self.joint(dxl_id), dxl_id, f"reading {name} failed: {self._result(result)}")
         from .control_table import REGISTERS
         reg = next(r for r in REGISTERS if r.name == name)
+        value = int.from_bytes(data, "little")
         return signed(value, size) if reg.signed else value
+
+    def _write_register(self, dxl_id: int, name: str, size: int, value: int):
+        """WRITE ``value`` (``size`` bytes, two's complement) to ``name``: ``(result, error)``."""
+        raw = (int(value) & ((1 << (8 * size)) - 1)).to_bytes(size, "little")
+        _, result, error = self._retry(_WRITE, dxl_id, struct.pack("<H", ADDR[name]) + raw)
+        return result, error
 
     def write(self, dxl_id: int, name: str, size: int, value: int, *, check: bool = True) -> int:
         """Write one register and wait for the status; returns its error byte."""
-        fn = {1: self.ph.write1ByteTxRx, 2: self.ph.write2ByteTxRx, 4: self.ph.write4ByteTxRx}[size]
-        result, error = self._retry(fn, self.port, dxl_id, ADDR[name], int(value) & ((1 << (8 * size)) - 1))
+        result, error = self._write_register(dxl_id, name, size, value)
         if check and result != 0:
             raise ServoError(self.joint(dxl_id), dxl_id, f"writing {name} = {value} failed: {self._result(result)}")
         if check and error & 0x7F:
@@ -303,7 +342,7 @@ class ServoBus:
         return error
 
     def reboot(self, dxl_id: int) -> None:
-        result, error = self._call(self.ph.reboot, self.port, dxl_id)
+        _, result, error = self._transaction(dxl_id, _REBOOT, b"", 0)       # never retried
         if result != 0:
             raise ServoError(self.joint(dxl_id), dxl_id, f"REBOOT failed: {self._result(result)}")
 
@@ -513,6 +552,8 @@ class ServoBus:
             data, result, error = self._call(self.ph.readRx, self.port, dxl_id, READ_LENGTH)
             if result != 0:
                 return False, f"SYNC_READ: ID {dxl_id} ({self.joint(dxl_id)}): {self._result(result)}", []
+            if len(data) != READ_LENGTH:
+                return False, f"SYNC_READ: ID {dxl_id} ({self.joint(dxl_id)}): {self._result(_RX_MISFIT)}", []
             rows[k] = data
             if error & 0x80:
                 alerts.append(dxl_id)
@@ -539,7 +580,7 @@ class ServoBus:
         unconfirmed = []
         for i in self.ids:
             try:
-                result, error = self._retry(self.ph.write1ByteTxRx, self.port, i, ADDR["torque_enable"], 0)
+                result, error = self._write_register(i, "torque_enable", 1, 0)
             except Exception:   # noqa: BLE001
                 result = -1
             if result != 0:

@@ -118,7 +118,8 @@ def test_overload_names_the_servo(config):
     finally:
         stack.close()
     r = loop.result
-    assert r.end == "overload" and r.message.startswith("servo ID 10 (shoulder_1_right) overloaded: load 100.0 %")
+    assert r.end == "overload" and r.message.startswith("servo ID 10 (shoulder_1_right) overloaded: load 100.0 %"), \
+        (r.end, r.message)
     assert stack.emulator.torque_off_time() - t0 - config.loop.overload_ms / 1000 < LIMIT
 
 
@@ -240,7 +241,9 @@ def test_signal_to_hw_run_torque_off(config, tmp_path, signum):
            "--cycles", "100", "--log", str(tmp_path / "out")]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        assert wait_for(lambda: emu.servos[1].goals_received >= 30, 30.0), "hw run did not start"
+        wait_for(lambda: emu.servos[1].goals_received >= 30 or proc.poll() is not None, 30.0)
+        assert proc.poll() is None, f"hw run ended before the fault: {proc.communicate()[1].strip()}"
+        assert emu.servos[1].goals_received >= 30, "hw run did not start in 30 s"
         t_fault = time.monotonic()
         proc.send_signal(signum)
         assert wait_for(emu.all_torque_off, 2.0)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hardware.bus import READ_ADDRESS, READ_LENGTH, ServoBus
-from hardware.control_table import ADDR
+from hardware.control_table import ADDR, REGISTERS
 from hardware.errors import BusError
 from hardware.emulator import Emulator
 from hardware.protocol import BROADCAST_ID, encode_instruction, encode_status
@@ -55,6 +55,44 @@ def test_ping_read_write_reboot_bytes(stack):
                          encode_status(7, 0, struct.pack("<H", 111)),
                          encode_status(7, 0), encode_status(7, 0)]
     assert emu.servos[7].reboots == 1
+
+
+@pytest.mark.parametrize("name, size", [("hardware_error_status", 1), ("present_input_voltage", 2),
+                                        ("present_position", 4)])
+def test_a_late_write_status_is_not_read_as_data(stack, name, size):
+    """A status with no parameters that comes in while the host waits for a READ's answer
+    (the late reply to a WRITE it gave up on) is not the data: the SDK alone takes its CRC
+    for a 1-byte value and fails inside on a 4-byte one. The host waits it out and asks
+    again."""
+    bus, emu = stack.bus, stack.emulator
+    expected = bus.read(7, name, size)
+    emu.faults.stale_status = 1
+    assert bus.read(7, name, size) == expected
+    assert emu.bus.counts["stale"] == 1 and emu.faults.stale_status == 0
+
+
+def test_a_late_write_status_is_not_a_ping_reply(stack, config):
+    bus, emu = stack.bus, stack.emulator
+    emu.faults.stale_status = 1
+    ping = bus.ping(7)
+    model = next(j.model for j in config.joints if j.id == 7)
+    assert ping.ok and (ping.model_number, ping.firmware) == (model.number, 46)
+
+
+_DISTINCT = ("firmware_version", "operating_mode", "temperature_limit", "shutdown", "secondary_id")
+
+
+@pytest.mark.parametrize("late_ms", [10, 17, 19, 25])
+def test_a_reply_after_the_timeout_answers_no_later_read(stack, late_ms):
+    """One reply that comes after the host's reply timeout (6 ms here) is waited out:
+    neither it nor the retry's reply answers the next READ, which would shift every
+    value after it by one register (the five read here differ at the factory)."""
+    bus, emu = stack.bus, stack.emulator
+    factory = {r.name: r.default for r in REGISTERS if r.name in _DISTINCT}
+    assert len(set(factory.values())) == len(_DISTINCT)
+    emu.faults.next_reply_delay = late_ms / 1000
+    assert {name: bus.read(7, name, 1) for name in _DISTINCT} == factory
+    assert emu.faults.next_reply_delay == 0
 
 
 def test_sync_write_and_fast_sync_read_bytes(stack, config):

@@ -40,6 +40,13 @@ class BusFaults:
     """Extra seconds before every status packet (a slow bus, a stalled servo)."""
     silent_ids: set = field(default_factory=set)
     """IDs that never answer (a servo missing from the chain)."""
+    next_reply_delay: float = 0.0
+    """Extra seconds before the next status packet only (one reply that comes after the
+    host gave up on it); the bus stays busy until it is sent."""
+    stale_status: int = 0
+    """Before each of the next N replies to one servo, send that servo a status with no
+    parameters first: the late reply to a WRITE that arrives while the host waits for
+    the answer to its next instruction."""
 
 
 @dataclass(frozen=True)
@@ -115,6 +122,10 @@ class VirtualBus:
         for s in targets:
             s.touch(now)
         replies, ids = self._answer(pkt)
+        if self.faults.stale_status and pkt.dxl_id != BROADCAST_ID and len(replies) == 1:
+            self.faults.stale_status -= 1
+            self.counts["stale"] += 1
+            replies, ids = [self._status(self.servos[ids[0]], 0)] + replies, ids + ids
         return self._schedule(now, len(pkt.raw), replies, ids)
 
     def _schedule(self, now, in_len, replies, ids) -> list[tuple[float, bytes]]:
@@ -124,6 +135,9 @@ class VirtualBus:
         start = max(now, self._wire_free) + self._wire_time(in_len)
         out = []
         at = start + self.faults.reply_delay
+        if replies and self.faults.next_reply_delay:
+            at += self.faults.next_reply_delay
+            self.faults.next_reply_delay = 0.0
         if len(replies) == 1 and len(ids) > 1:
             delays = [self._delay(ids)]
         else:
