@@ -217,20 +217,28 @@ def _cmd_run(args) -> int:
         bus.close()
         if board is not None:
             board.close()
+    log_failed = None
     if args.log:
         from .trial_log import write_trial_log
-        write_trial_log(args.log, result, config, source="hardware", controller=args.controller,
-                        cycles=args.cycles, obstacle=args.obstacle)
+        try:
+            write_trial_log(args.log, result, config, source="hardware", controller=args.controller,
+                            cycles=args.cycles, obstacle=args.obstacle)
+        except OSError as exc:       # a full disk, a pulled USB stick: the trial's ending is still told
+            log_failed = (f"its log could not be written to {args.log} "
+                          f"({exc.strerror or exc}{f': {exc.filename}' if exc.filename else ''})")
     t = result.timing.as_dict()
     summary = (f"{result.end}: {result.message}; {result.torque_message}; {t['ticks']} ticks, "
                f"{t['missed_ticks']} missed, period error median {t['period_error_median_ms'] or 0:.3f} ms, "
                f"bus {t['bus_median_ms'] or 0:.2f} ms/tick")
     if not result.ok:
         when = f" at t = {result.frames[-1].time:.2f} s" if result.frames else ""
-        raise SafetyStop(f"trial stopped{when}: {result.message}; {result.torque_message}"
-                         + (f"; log in {args.log}" if args.log else ""),
+        log = f"; {log_failed}" if log_failed else f"; log in {args.log}" if args.log else ""
+        raise SafetyStop(f"trial stopped{when}: {result.message}; {result.torque_message}{log}",
                          reason=result.end, torque_off=result.torque_off, result=result)
     print(summary)
+    if log_failed:
+        from climbcap.errors import ClimbcapError
+        raise ClimbcapError(f"the trial completed, but {log_failed}")
     return 0
 
 

@@ -140,6 +140,27 @@ def test_run_writes_a_log_replay_reads(emu, capsys, tmp_path):
     assert header.startswith("time,phase,body_yaw_1")
 
 
+def test_a_log_that_cannot_be_written_still_tells_how_the_trial_ended(emu, capsys, tmp_path, monkeypatch):
+    """A full disk when the trial is over: the summary still prints, and the one error
+    line names the folder and the cause (exit code 2)."""
+    import errno
+
+    import controller.recording
+
+    def full(path, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+    monkeypatch.setattr(controller.recording, "write_frames", full)
+    code, out, err = run(capsys, "hw", "run", "--port", emu.bus_path, "--board", emu.board_path,
+                         "--config", str(example_config_file(tmp_path)), "--controller", "open-loop",
+                         "--cycles", "0.05", "--log", str(tmp_path / "out"))
+    assert out.startswith("completed: ran ") and "torque off on all 29 servos (confirmed)" in out
+    assert code == 2 and "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("climbcap: error: the trial completed, but its log could not be written to "
+                           f"{tmp_path / 'out'} (No space left on device: "), err
+    assert last.endswith("frames.jsonl)"), err
+
+
 @pytest.mark.parametrize("make, argv, needles", [
     (lambda d: (d / "afile").write_text("x"), ["--log", "{d}/afile"], ["afile: exists and is not a folder"]),
     (lambda d: (d / "old").mkdir() or (d / "old" / "frames.jsonl").write_text("{}"), ["--log", "{d}/old"],
