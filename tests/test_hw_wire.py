@@ -142,6 +142,22 @@ def test_sync_read_bytes_one_status_per_servo(config):
 
 
 @pytest.mark.parametrize("fast", [True, False])
+def test_a_late_status_fails_one_group_read_and_no_more(config, fast):
+    """A stray status ahead of the group read's replies fails that read with the reason
+    (the safety layer holds), not inside the SDK, and the next read is whole again."""
+    cfg = config.replace(bus=dataclasses.replace(config.bus, fast_sync_read=fast))
+    with HostStack.start(cfg, board=False, startup=False) as s:
+        for sv in s.emulator.servos.values():
+            sv.set("return_delay_time", 0)
+        s.emulator.faults.stale_status = 1
+        state = s.bus.read_state()
+        assert not state.ok
+        assert ("not from the broadcast ID" if fast else f"ID {cfg.ids[0]} ") in state.result
+        s.bus.drain()
+        assert s.bus.read_state().ok
+
+
+@pytest.mark.parametrize("fast", [True, False])
 def test_stuffed_reply_values_decode(config, fast):
     """Load -1 and velocity -3 put FF FF FD into a reply; the emulator stuffs it, the
     driver must read back -1, -3 and every servo's position."""

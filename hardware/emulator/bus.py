@@ -44,9 +44,9 @@ class BusFaults:
     """Extra seconds before the next status packet only (one reply that comes after the
     host gave up on it); the bus stays busy until it is sent."""
     stale_status: int = 0
-    """Before each of the next N replies to one servo, send that servo a status with no
-    parameters first: the late reply to a WRITE that arrives while the host waits for
-    the answer to its next instruction."""
+    """For each of the next N instructions answered, the first servo to answer sends a
+    status with no parameters first: the late reply to a WRITE that arrives while the
+    host waits for the answer to its next instruction."""
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ class VirtualBus:
         for s in targets:
             s.touch(now)
         replies, ids = self._answer(pkt)
-        if self.faults.stale_status and pkt.dxl_id != BROADCAST_ID and len(replies) == 1:
+        if self.faults.stale_status and ids:
             self.faults.stale_status -= 1
             self.counts["stale"] += 1
             replies, ids = [self._status(self.servos[ids[0]], 0)] + replies, ids + ids
