@@ -108,6 +108,37 @@ def test_a_killed_pool_worker_is_replaced_and_its_trials_rerun(tmp_path):
     assert any(r["retries"] >= 1 for r in rows.values())
 
 
+@pytest.mark.parametrize("stop, status", [(KeyboardInterrupt, "interrupted"), (RuntimeError, "failed")])
+def test_a_stopped_sweep_keeps_what_came_back_and_ends_its_workers_at_once(tmp_path, stop, status):
+    """Ctrl-C to the sweep process alone (``kill -INT``, a batch scheduler), or a failure
+    in it: every trial that came back is stored, the workers end at once (not after
+    finishing trials whose results the pool would drop), and each run says how it ended."""
+    long = spec_from_dict({"name": "long", "scenario": "none", "axes": {"seed": 0, "cycles": 400.0}})
+    short = spec_from_dict({"name": "short", "scenario": "none", "axes": {"seed": "range(5)", "cycles": 0.2}})
+    seen, pids = [], []
+    db = tmp_path / "stopped.db"
+    with ProcessEngine(2) as engine:
+        def on_record(record):
+            seen.append(record["key"])
+            pids[:] = pids or engine.worker_pids()
+            if len(seen) == 2:
+                raise stop("stop")
+        with pytest.raises(stop):
+            run_sweeps([long, short], db, engine=engine, on_record=on_record)
+        alive = []
+        for pid in pids:
+            try:
+                os.kill(pid, 0)
+                alive.append(pid)
+            except ProcessLookupError:
+                pass
+        assert len(pids) == 2 and not alive, "the workers outlived the stopped sweep"
+    rows, store = _rows(db)
+    assert set(rows) == set(seen) and len(seen) >= 2 and long.plan().keys[0] not in rows
+    with ResultStore(db, create=False) as store:
+        assert [(r["name"], r["status"]) for r in store.runs()] == [("long", status), ("short", status)]
+
+
 def _count(db) -> int:
     try:
         with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as c:

@@ -149,53 +149,76 @@ class ProcessEngine:
                 source.appendleft(task)
                 return False
 
-        while pending or suspects or inflight:
-            ok = True
-            if suspects:
-                if not inflight:
-                    ok = submit(suspects.popleft(), suspects)
-            else:
-                while ok and pending and len(inflight) < limit:
-                    ok = submit(pending.popleft(), pending)
-            broken = []
-            if inflight:
-                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-                for fut in done:
-                    task = inflight.pop(fut)
+        try:
+            while pending or suspects or inflight:
+                ok = True
+                if suspects:
+                    if not inflight:
+                        ok = submit(suspects.popleft(), suspects)
+                else:
+                    while ok and pending and len(inflight) < limit:
+                        ok = submit(pending.popleft(), pending)
+                broken = []
+                if inflight:
+                    done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        task = inflight.pop(fut)
+                        try:
+                            record = fut.result()
+                        except BrokenProcessPool:
+                            broken.append(task)
+                            continue
+                        record["retries"] = crashes[task.key]
+                        handle(record)
+                if ok and not broken:
+                    continue
+                # a worker died: every future still in flight fails too; keep what finished
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
+                for fut, task in list(inflight.items()):
                     try:
                         record = fut.result()
-                    except BrokenProcessPool:
+                    except BaseException:  # noqa: BLE001 - broken or cancelled: rerun it
                         broken.append(task)
                         continue
                     record["retries"] = crashes[task.key]
                     handle(record)
-            if ok and not broken:
-                continue
-            # a worker died: every future still in flight fails too; keep what finished
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-            for fut, task in list(inflight.items()):
-                try:
+                inflight.clear()
+                self.crashes += 1
+                alone = len(broken) == 1
+                for task in broken:
+                    crashes[task.key] += 1
+                    if alone and crashes[task.key] >= self.max_crashes:
+                        record = _crash_record(task.key, crashes[task.key], "worker process")
+                        record["retries"] = crashes[task.key]
+                        handle(record)
+                    elif alone:
+                        suspects.appendleft(task)
+                    else:
+                        suspects.append(task)
+                self._pool = self._new_pool()
+        except BaseException as exc:
+            self._stop_now(inflight, crashes, handle if isinstance(exc, KeyboardInterrupt) else None)
+            raise
+
+    def _stop_now(self, inflight: dict, crashes: Counter, handle) -> None:
+        """An interrupt or a failure: hand over the trials that have come back (with
+        ``handle``, when given), then end the workers at once: waiting for the running
+        trials would only delay the exit (the pool drops their results on shutdown);
+        they run again when the sweep resumes."""
+        try:
+            for fut, task in list(inflight.items()) if handle is not None else ():
+                if fut.done() and not fut.cancelled() and fut.exception() is None:
                     record = fut.result()
-                except BaseException:  # noqa: BLE001 - broken or cancelled: rerun it
-                    broken.append(task)
-                    continue
-                record["retries"] = crashes[task.key]
-                handle(record)
-            inflight.clear()
-            self.crashes += 1
-            alone = len(broken) == 1
-            for task in broken:
-                crashes[task.key] += 1
-                if alone and crashes[task.key] >= self.max_crashes:
-                    record = _crash_record(task.key, crashes[task.key], "worker process")
                     record["retries"] = crashes[task.key]
+                    inflight.pop(fut)
                     handle(record)
-                elif alone:
-                    suspects.appendleft(task)
-                else:
-                    suspects.append(task)
-            self._pool = self._new_pool()
+        finally:
+            pool, self._pool = self._pool, None
+            if pool is not None:
+                for process in list((getattr(pool, "_processes", None) or {}).values()):
+                    process.terminate()
+                pool.shutdown(wait=True, cancel_futures=True)
 
     def worker_pids(self) -> list[int]:
         """Process ids of the current pool's workers (empty before the first trial)."""

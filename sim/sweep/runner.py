@@ -129,6 +129,9 @@ def run_sweeps(specs, db: str | Path, *, engine=None, workers: int = 1, progress
                 summary.interrupted = summary.run_id is not None
             status = "interrupted"
             raise
+        except BaseException:
+            status = "failed"
+            raise
         finally:
             wall = time.perf_counter() - t0
             if bar is not None:
