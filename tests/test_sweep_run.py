@@ -235,6 +235,18 @@ def test_sweep_command_json_summary_and_resume(swept, capsys):
     assert code == 0 and "8 trials (height 2 x controller 2 x seed 2)" in out and "8 already in" in out
 
 
+def test_a_dry_run_counts_what_retry_errors_would_run(tmp_path, capsys):
+    (tmp_path / "e.toml").write_text('scenario = "none"\n[axes]\n"legs.length" = [0.08, -0.01]\ncycles = 0.2\n')
+    argv = ["sweep", str(tmp_path / "e.toml"), "--db", str(tmp_path / "e.db"), "--workers", "1", "--no-progress"]
+    assert run(capsys, *argv)[0] == 0                       # one walks, one is an error
+    code, out, _ = run(capsys, *argv, "--dry-run")
+    assert code == 0 and "2 already in" in out and "0 to run" in out, out
+    code, out, _ = run(capsys, *argv, "--dry-run", "--retry-errors")
+    assert code == 0 and "1 already in" in out and "1 to run" in out, out
+    code, out, _ = run(capsys, *argv, "--retry-errors")
+    assert code == 0 and "1 already in" in out and "1 ran" in out, out
+
+
 def test_export_csv_and_parquet_read_back_with_pandas(swept, capsys):
     import pandas as pd
     d, _ = swept

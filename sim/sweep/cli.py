@@ -159,7 +159,7 @@ def _cmd_sweep(args) -> int:
         done = set()
         if db.exists():
             with ResultStore(db, create=False) as store:
-                done = store.keys()
+                done = store.keys() - (store.error_keys() if args.retry_errors else set())
         have = sum(1 for t in plan if t.key in done)
         print(f'sweep "{spec.name}": {plan.describe()}; {have} already in {db}, {len(plan) - have} to run')
         return 0
