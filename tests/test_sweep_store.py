@@ -92,6 +92,23 @@ def test_opening_what_is_not_a_results_database(tmp_path):
     sqlite3.connect(tmp_path / "other.db").execute("CREATE TABLE x (a)")
     with pytest.raises(SweepStoreError, match="no trials table"):
         ResultStore(tmp_path / "other.db", create=False)
+    c = sqlite3.connect(tmp_path / "foreign.db")
+    c.execute("CREATE TABLE trials (x)")
+    c.commit()
+    c.close()
+    before = (tmp_path / "foreign.db").read_bytes()
+    for create in (True, False):       # refused before anything is written (a sweep would add columns)
+        with pytest.raises(SweepStoreError, match=r"not a climbcap sweep database \(its trials table has no "
+                                                  r"key, outcome, .* columns\)"):
+            ResultStore(tmp_path / "foreign.db", create=create)
+    assert (tmp_path / "foreign.db").read_bytes() == before
+    with pytest.raises(SweepStoreError, match="no trials table"):
+        ResultStore(tmp_path / "other.db")
+    with ResultStore(tmp_path / "newer.db") as store:
+        store.conn.execute("UPDATE meta SET value='99' WHERE name='schema'")
+    for create in (True, False):
+        with pytest.raises(SweepStoreError, match="has schema 99, this climbcap reads 1"):
+            ResultStore(tmp_path / "newer.db", create=create)
     with pytest.raises(SweepStoreError, match="is a directory"):
         ResultStore(tmp_path)
     with pytest.raises(SweepStoreError, match="does not exist"):

@@ -114,24 +114,22 @@ class ResultStore:
             raise SweepStoreError(self.path, f"directory {self.path.parent} does not exist")
         try:
             self.conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
-            if create:
-                self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.execute("PRAGMA synchronous=NORMAL")
             self.conn.execute("PRAGMA busy_timeout=30000")
             names = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         except sqlite3.DatabaseError as exc:
             raise SweepStoreError(self.path, f"is not a climbcap sweep database ({exc})") from None
-        if not create and "trials" not in names:
-            self.conn.close()
-            raise SweepStoreError(self.path, "is not a climbcap sweep database (no trials table)")
+        if names or not create:        # an existing database: ours, before anything is written to it
+            self._refuse_foreign(names)
+            row = self.conn.execute("SELECT value FROM meta WHERE name='schema'").fetchone() \
+                if "meta" in names else None
+            if row is not None and row[0] != SCHEMA_VERSION:
+                self.conn.close()
+                raise SweepStoreError(self.path, f"has schema {row[0]}, this climbcap reads {SCHEMA_VERSION}")
         if create:
+            self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.executescript(_SCHEMA)
             self.conn.execute("INSERT OR IGNORE INTO meta(name, value) VALUES ('schema', ?)", (SCHEMA_VERSION,))
-        row = self.conn.execute("SELECT value FROM meta WHERE name='schema'").fetchone() \
-            if "meta" in names or create else None
-        if row is not None and row[0] != SCHEMA_VERSION:
-            self.conn.close()
-            raise SweepStoreError(self.path, f"has schema {row[0]}, this climbcap reads {SCHEMA_VERSION}")
         have = {r[1] for r in self.conn.execute("PRAGMA table_info(trials)")}
         missing = [k for k in METRICS if k not in have]
         if create:
@@ -139,6 +137,21 @@ class ResultStore:
                 self.conn.execute(f"ALTER TABLE trials ADD COLUMN {k} {'INTEGER' if k == 'ticks' else 'REAL'}")
             missing = []
         self._select = ", ".join(f"NULL AS {k}" if k in missing else k for k in _COLUMNS)
+
+    def _refuse_foreign(self, names: set) -> None:
+        """Raise :class:`SweepStoreError` (connection closed) unless the tables ``names``
+        hold a climbcap ``trials`` table (every column but metrics added since)."""
+        problem = None
+        if "trials" not in names:
+            problem = "no trials table"
+        else:
+            have = {r[1] for r in self.conn.execute("PRAGMA table_info(trials)")}
+            lacking = [c for c in _COLUMNS if c not in METRICS and c not in have]
+            if lacking:
+                problem = f"its trials table has no {', '.join(lacking)} column{'s' if len(lacking) > 1 else ''}"
+        if problem is not None:
+            self.conn.close()
+            raise SweepStoreError(self.path, f"is not a climbcap sweep database ({problem})")
 
     # ------------------------------------------------------------ plumbing
     def close(self) -> None:
