@@ -94,6 +94,22 @@ def test_simulated_limit_is_the_highest_height_at_half_success():
 
 
 # ------------------------------------------------------------------ a report of known outcomes
+def _store_outcomes(db, spec, outcome):
+    """``db`` holding every trial of ``spec``'s plan with the outcome ``outcome(trial)``
+    ("error": an error record); no simulation. Its path."""
+    plan = spec.plan()
+    with ResultStore(db) as store:
+        run = store.begin_run(name=spec.name, spec=spec.as_dict(), engine="test", planned=len(plan), skipped=0,
+                              versions=plan.versions)
+        for t in plan:
+            result = outcome(t)
+            rec = error_record(t.key, "RuntimeError: boom") if result == "error" else {
+                "key": t.key, "outcome": result, "reason": "", "wall_time": 0.1, "series": None,
+                "versions": plan.versions, "metrics": {"max_head_height": 0.1, "ticks": 10}}
+            store.record(rec, grid=t.grid, draws=t.draws, config=t.config, run=run)
+    return db
+
+
 SUCCESSES = {("feedback", 0.05): 5, ("feedback", 0.10): 4, ("feedback", 0.15): 2, ("feedback", 0.20): 0,
              ("open-loop", 0.05): 5, ("open-loop", 0.10): 1, ("open-loop", 0.15): 0, ("open-loop", 0.20): 0}
 
@@ -103,21 +119,13 @@ def known_db(tmp_path_factory):
     spec = spec_from_dict({"name": "known", "scenario": "box",
                            "axes": {"height": [0.05, 0.10, 0.15, 0.20], "controller": ["feedback", "open-loop"],
                                     "seed": "range(5)", "cycles": 0.3}})
-    plan = spec.plan()
-    db = tmp_path_factory.mktemp("report") / "known.db"
-    with ResultStore(db) as store:
-        run = store.begin_run(name=spec.name, spec=spec.as_dict(), engine="test", planned=len(plan), skipped=0,
-                              versions=plan.versions)
-        for t in plan:
-            c, h, seed = t.grid["controller"], t.grid["height"], t.grid["seed"]
-            if (c, h, seed) == ("feedback", 0.20, 4):
-                rec = error_record(t.key, "RuntimeError: boom")
-            else:
-                outcome = "success" if seed < SUCCESSES[(c, h)] else ("stuck" if seed % 2 else "timeout")
-                rec = {"key": t.key, "outcome": outcome, "reason": "", "wall_time": 0.1, "series": None,
-                       "versions": plan.versions, "metrics": {"max_head_height": 0.1, "ticks": 10}}
-            store.record(rec, grid=t.grid, draws=t.draws, config=t.config, run=run)
-    return db
+
+    def outcome(t):
+        c, h, seed = t.grid["controller"], t.grid["height"], t.grid["seed"]
+        if (c, h, seed) == ("feedback", 0.20, 4):
+            return "error"
+        return "success" if seed < SUCCESSES[(c, h)] else ("stuck" if seed % 2 else "timeout")
+    return _store_outcomes(tmp_path_factory.mktemp("report") / "known.db", spec, outcome)
 
 
 def test_report_numbers_from_known_counts(known_db, paper):
@@ -155,20 +163,39 @@ def test_the_predicted_bound_is_for_the_gait_the_controller_walks(tmp_path, pape
     spec = spec_from_dict({"name": "walked", "scenario": "box",
                            "axes": {"height": [0.10], "controller": ["feedback", "feedback-sim"],
                                     "seed": "range(2)", "cycles": 0.3}})
-    plan = spec.plan()
-    db = tmp_path / "walked.db"
-    with ResultStore(db) as store:
-        run = store.begin_run(name=spec.name, spec=spec.as_dict(), engine="test", planned=len(plan), skipped=0,
-                              versions=plan.versions)
-        for t in plan:
-            rec = {"key": t.key, "outcome": "success", "reason": "", "wall_time": 0.1, "series": None,
-                   "versions": plan.versions, "metrics": {"max_head_height": 0.1, "ticks": 10}}
-            store.record(rec, grid=t.grid, draws=t.draws, config=t.config, run=run)
+    db = _store_outcomes(tmp_path / "walked.db", spec, lambda t: "success")
     groups = {g.axes["controller"]: g.predicted["H_max"] for g in build_report(db).groups}
     straight = analyze(paper, PAPER_GAIT.replace(body_amplitude=0.0)).bounds.H_max
     assert groups["feedback"] == pytest.approx(analyze(paper).bounds.H_max, abs=1e-12)
     assert groups["feedback-sim"] == pytest.approx(straight, abs=1e-12)
     assert groups["feedback-sim"] < groups["feedback"] - 0.005
+
+
+def test_grid_heights_keep_their_rows_drawn_heights_are_binned(tmp_path):
+    """25 heights of a grid are 25 rows (binning them put 13 cm, 2 of 2 climbed, in a bin
+    of rate 0.33 and gave an untested 11.5 cm as the limit); 30 drawn heights are binned."""
+    heights = [round(0.01 * k, 2) for k in range(1, 26)]
+    grid = spec_from_dict({"name": "grid", "scenario": "box",
+                           "axes": {"height": heights, "seed": "range(2)", "cycles": 0.3}})
+    db = _store_outcomes(tmp_path / "grid.db", grid, lambda t: "success" if t.grid["height"] <= 0.13 else "stuck")
+    g, = build_report(db).groups
+    assert [r.height for r in g.rows] == heights and all(r.span is None and r.n == 2 for r in g.rows)
+    assert g.limit == 0.13
+    drawn = spec_from_dict({"name": "drawn", "scenario": "box",
+                            "axes": {"height": "uniform(0.05,0.25)", "seed": "range(30)", "cycles": 0.3}})
+    db = _store_outcomes(tmp_path / "drawn.db", drawn, lambda t: "success")
+    g, = build_report(db).groups
+    assert 1 < len(g.rows) <= 10 and all(r.span is not None for r in g.rows) and sum(r.n for r in g.rows) == 30
+
+
+def test_a_fixed_obstacle_height_is_the_trials_height(tmp_path):
+    """A sweep of one obstacle (``box:0.15``, no height axis) reports the rate at 15 cm."""
+    spec = spec_from_dict({"name": "fixed", "scenario": "box:0.15",
+                           "axes": {"controller": ["feedback", "open-loop"], "seed": "range(4)", "cycles": 0.3}})
+    db = _store_outcomes(tmp_path / "fixed.db", spec, lambda t: "success" if t.grid["seed"] < 3 else "stuck")
+    rep = build_report(db)
+    assert [[(r.height, r.n, r.successes) for r in g.rows] for g in rep.groups] == [[(0.15, 4, 3)]] * 2
+    assert "without an obstacle height" not in rep.markdown() and "| 15.0 | 4 | 3 | 0.75 |" in rep.markdown()
 
 
 def test_report_files_json_and_grouping(known_db, tmp_path):

@@ -23,6 +23,7 @@ group, in one figure) render it; :meth:`SweepReport.write` writes all three.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections import Counter
@@ -262,8 +263,28 @@ def _values(row: dict) -> dict:
 
 
 def _height(row: dict):
+    """The trial's obstacle height (m): its ``height`` axis or draw, else its obstacle's
+    height field (a sweep of one fixed ``box:0.15``); None without one."""
     v = _values(row).get("height")
-    return None if v is None else float(v)
+    if v is not None:
+        return float(v)
+    obstacle = (row.get("config") or {}).get("obstacle")
+    return _obstacle_height(obstacle) if isinstance(obstacle, str) else None
+
+
+@functools.lru_cache(maxsize=256)
+def _obstacle_height(spec: str) -> float | None:
+    """The height field (:data:`sim.cli.HEIGHT_FIELDS`) of an obstacle spec string; None
+    for an obstacle without one (two-boxes, pipe) or a spec that does not parse."""
+    from sim.cli import HEIGHT_FIELDS
+    from sim.obstacles import ObstacleError, parse_obstacle
+    name = HEIGHT_FIELDS.get(spec.partition(":")[0].strip().lower())
+    if name is None:
+        return None
+    try:
+        return float(getattr(parse_obstacle(spec), name))
+    except (ObstacleError, AttributeError, TypeError, ValueError):
+        return None
 
 
 def _sort_key(v):
@@ -271,9 +292,12 @@ def _sort_key(v):
 
 
 def _height_rows(rows: list[dict]) -> list[tuple[float, tuple | None, list[dict]]]:
-    """(height, bin span or None, rows) in increasing height."""
+    """(height, bin span or None, rows) in increasing height; heights drawn from a
+    distribution are binned when there are more than :data:`_MAX_EXACT_HEIGHTS`, heights
+    of a grid never."""
     hs = sorted({_height(r) for r in rows})
-    if len(hs) <= _MAX_EXACT_HEIGHTS:
+    drawn = any("height" in r["draws"] for r in rows)
+    if len(hs) <= _MAX_EXACT_HEIGHTS or not drawn:
         return [(h, None, [r for r in rows if _height(r) == h]) for h in hs]
     edges = np.linspace(hs[0], hs[-1], _BINS + 1)
     out = []
