@@ -301,7 +301,9 @@ def _head_raise(robot: RobotModel, pose, angles: np.ndarray, margin_tolerance: f
     soles = np.broadcast_to(kin.soles[0].reshape(2 * N, 3)[:, :2], (K * U, 2 * N, 2))
     margins = support_margin(soles, mask.reshape(-1, 2 * N), np.repeat(com[..., :2], U, axis=0))
     margins = margins.reshape(K, U, A).transpose(0, 2, 1)                          # (K, A, U)
-    standing, walking = margins[:, :, 0], margins[:, :, 1:].min(axis=2)
+    # walking: the gait's other patterns (with every foot down, as at D near 1, it is standing)
+    standing = margins[:, :, 0]
+    walking = margins[:, :, 1:].min(axis=2) if U > 1 else standing
     cases = []
     for c, k in enumerate(ks):
         im, iw = int(np.argmin(standing[c])), int(np.argmin(walking[c]))

@@ -54,6 +54,14 @@ def test_head_raise_one_segment_yes_two_no(report, paper):
     assert two.walking_margin < one.walking_margin
 
 
+def test_a_gait_with_every_foot_down_walks_on_the_standing_margin(paper):
+    """At D = 0.999 no sampled phase has a foot in swing: the head raise's walking margin
+    is its standing one (it was a reduction over no stance pattern: a ValueError)."""
+    r = analyze(paper, PAPER_GAIT.replace(duty_factor=0.999))
+    assert all(c.walking_margin == c.margin for c in r.head_raise.cases)
+    assert r.head_raise.case(1).margin == pytest.approx(analyze(paper).head_raise.case(1).margin, abs=0.02)
+
+
 def test_gait_cycle_is_statically_stable(report):
     st = report.stability
     assert st.stable and st.min_margin > 0
