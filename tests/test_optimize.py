@@ -162,12 +162,35 @@ def test_gait_optimum_is_verified_feasible_and_beats_a_grid(paper):
     result = optimize_gait(paper)
     assert result.success and result.status == "optimal"
     assert result.min_margin >= result.required_margin
-    assert result.x["vertical_amplitude"] <= PAPER_VERTICAL_LIMIT + 1e-9
+    assert result.x["vertical_amplitude"] <= PAPER_VERTICAL_LIMIT            # not a rounding error past it
+    assert result.x["leg_amplitude"] <= paper.limits.shoulder[1]              # the joint range
     again = climbing_bounds(result.design, result.gait)
     assert again.H_max == pytest.approx(result.H_max, abs=1e-12)   # the figure is Pinocchio's
     assert result.H_max > result.H_max_start + 0.02
     assert result.H_max >= _grid_best(paper, result.required_margin) - 1e-9
     assert "b1" in result.binding
+
+
+@pytest.mark.parametrize("margin", [0.02, 0.04])
+def test_the_binding_constraints_are_those_of_the_point_returned(paper, margin):
+    """At 4 cm the optimum is found by bisection (on a jump of the margin): the IPOPT
+    solution at hand is the far end's, whose A_v bound was reported binding at 34 deg."""
+    result = optimize_gait(paper, margin=margin)
+    assert result.success
+    for c in result.active:
+        assert c.value == pytest.approx(c.bound, abs=1e-6), c
+        name = c.name.split()[0]
+        if name in result.x:
+            assert c.value == pytest.approx(result.x[name], abs=1e-9), c
+    assert ("bisection" in result.message) == (not result.active)
+
+
+def test_a_box_that_leaves_out_the_start_holds_the_result(paper):
+    result = optimize_gait(paper, bounds={"vertical_amplitude": (0.5, 0.6)})
+    assert 0.5 <= result.x["vertical_amplitude"] <= 0.6
+    with pytest.raises(OptimizationError, match=r"the start moved into the bounds \(leg_amplitude 0.523599 -> "
+                                                r"1.2\) cannot be analysed: gait.leg_amplitude must be <= 1.0472"):
+        optimize_gait(paper, bounds={"leg_amplitude": (1.2, 1.5)})
 
 
 def test_a_margin_no_gait_can_meet_is_an_infeasible_result_with_the_reason(paper):

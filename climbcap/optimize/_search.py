@@ -153,7 +153,8 @@ class _Search:
                             problem.lower, problem.upper, probe=probe)
             self.solves += 1
             self.iterations += sol.iterations
-            return sol, _evaluate(problem, sol.x)
+            # IPOPT may end a rounding error (1e-9) outside the box: the joint range, say
+            return sol, _evaluate(problem, np.clip(sol.x, problem.lower, problem.upper))
 
         seed, pins = start, (self._all_gap_feet(start) if _PIN_FIRST else frozenset())
         for _ in range(1 + _REPAIRS):
@@ -177,7 +178,8 @@ class _Search:
                                         objective)
             if back is None or not better(back, best):
                 break
-            best, best_sol, seed, self.bisected = back, sol, back, True
+            # no IPOPT solution belongs to a bisected point (``sol`` is the far end's)
+            best, best_sol, seed, self.bisected = back, None, back, True
             pins = self._pins(back, beyond) if beyond is not None else frozenset()
         return (best, best_sol) if best is not None else None
 
@@ -253,11 +255,18 @@ def solve_problem(problem: Problem) -> OptimizeResult:
     if start is None:
         raise OptimizationError(f"the starting {problem.kind} cannot be analysed (invalid design "
                                 f"or the robot falls over)")
-    search = _Search(problem)
     base = dict(kind=problem.kind, start=dict(zip(problem.vary, map(float, x0))),
                 H_max_start=start.H_max, required_margin=problem.margin,
                 objective_name="H_max per kg" if problem.per_kg else "H_max",
                 versions=_versions() | {"casadi": ca.__version__})
+    inside = np.clip(x0, problem.lower, problem.upper)
+    if not np.array_equal(inside, x0):         # a box that leaves out the start: start in it
+        moved = [f"{n} {a:.6g} -> {b:.6g}" for n, a, b in zip(problem.vary, x0, inside) if a != b]
+        start = _evaluate(problem, inside)
+        if start is None:
+            raise OptimizationError(f"the start moved into the bounds ({', '.join(moved)}) cannot be "
+                                    f"analysed: {_why_not(problem, inside)}")
+    search = _Search(problem)
 
     def finish(pt: _Point, sol, status, message, success):
         return OptimizeResult(
@@ -289,8 +298,18 @@ def solve_problem(problem: Problem) -> OptimizeResult:
     on_border = search.bisected
     message = (f"verified against Pinocchio; {search.solves} IPOPT solve(s)"
                + (", the optimum lies on a border where the stability margin jumps "
-                  "(found by bisection)" if on_border else ""))
+                  "(found by bisection; no shadow prices there)" if on_border else ""))
     return finish(pt, sol, "optimal", message, True)
+
+
+def _why_not(problem: Problem, x: np.ndarray) -> str:
+    """Why :func:`_evaluate` has no point at ``x`` (the analysis's own message)."""
+    try:
+        design, gait = with_parameters(problem.design, problem.gait, dict(zip(problem.vary, x)))
+        analyze(design, gait, samples=problem.samples)
+    except (ClimbcapError, RestPoseError, ValueError) as exc:
+        return str(exc)
+    return "no reason found"
 
 
 def _static_infeasibility(problem: Problem, start: _Point) -> str:
