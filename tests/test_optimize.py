@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from climbcap import PAPER_GAIT, ClimbcapError, RestPoseError
 from climbcap.bounds import analyze, climbing_bounds, model_for
-from climbcap.optimize import (PAPER_VERTICAL_LIMIT, OptimizationError, optimize_design,
+from climbcap.optimize import (PAPER_VERTICAL_LIMIT, OptimizationError, SensitivityError, optimize_design,
                                optimize_gait, sensitivities)
 from climbcap.optimize._exact import bounds_function
 from climbcap.sampling import sample_kinematics
@@ -107,8 +107,9 @@ def _kinked(f, x, h) -> bool:
 def test_sensitivities_match_central_differences_of_the_pinocchio_bounds(design, gait, name):
     try:
         sens = sensitivities(design, gait)
-    except RestPoseError:
+    except (RestPoseError, SensitivityError):
         assume(False)
+    assert sens.values["H_max"] == pytest.approx(climbing_bounds(design, gait).H_max, abs=1e-9)
     value = sens.parameters[name]
     h = 1e-6 * max(abs(value), 1e-2)
 
@@ -139,6 +140,21 @@ def _between_pieces(design, gait, name, value, h, slope) -> bool:
         return True
     near = [abs(b - slope) <= 1e-5 * max(abs(b), abs(slope)) + 1e-7 for b in beside]
     return not any(near)
+
+
+def test_no_sensitivities_of_a_pose_the_differentiable_bounds_do_not_settle(tmp_path):
+    """Six segments walking a tall vertical wave: the rest needs more tips to settle than
+    the differentiable bounds replay, whose H_max (37.4 cm) is then not the model's
+    (30.9 cm); the derivatives would be of that other pose, so there are none."""
+    from climbcap.design_io import load_design_and_gait
+    path = tmp_path / "six.toml"
+    path.write_text('base = "paper"\nn_segments = 6\n[body]\nsegment_pitch = 0.455\nlength = 0.13\n'
+                    '[gait]\nleg_amplitude = 0.3\nbody_amplitude = 0.65\nvertical_amplitude = 1.45\n'
+                    'wave_number = 0.74\n')
+    design, gait = load_design_and_gait(path)
+    assert climbing_bounds(design, gait).H_max == pytest.approx(0.3093, abs=1e-4)
+    with pytest.raises(SensitivityError, match="cannot be differentiated .* more than 3 tips"):
+        sensitivities(design, gait)
 
 
 def test_sensitivities_name_the_dimensions_that_buy_height(paper):

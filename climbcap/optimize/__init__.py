@@ -20,7 +20,7 @@ _EXPORTS = {
              "DEFAULT_GAIT_VARY", "DEFAULT_DESIGN_VARY", "DEFAULT_MARGIN", "PAPER_VERTICAL_LIMIT"),
     "_result": ("OptimizeResult", "ActiveConstraint"),
     "_search": ("OptimizationError",),
-    "_sensitivity": ("sensitivities", "Sensitivities", "QUANTITIES"),
+    "_sensitivity": ("sensitivities", "Sensitivities", "QUANTITIES", "SensitivityError"),
 }
 
 __all__ = lazy_namespace(__name__, globals(), _EXPORTS)

@@ -10,11 +10,16 @@ import casadi as ca
 import numpy as np
 
 from ..design import RobotDesign
+from ..errors import ClimbcapError
 from ..gait import PAPER_GAIT, GaitParameters
 from ..symbolic import DESIGN_PARAMETERS, GAIT_PARAMETERS, PARAMETERS, parameter_values
-from ._exact import bounds_function
+from ._exact import WALK_STEPS, bounds_function
 
-__all__ = ["Sensitivities", "sensitivities", "QUANTITIES"]
+__all__ = ["Sensitivities", "sensitivities", "QUANTITIES", "SensitivityError"]
+
+
+class SensitivityError(ClimbcapError, ValueError):
+    """The bounds cannot be differentiated at this design and gait."""
 
 QUANTITIES = ("H_max", "b1", "H_prime", "h0", "L_c", "L_h", "L")
 """The bounds whose derivatives :func:`sensitivities` returns (all m)."""
@@ -71,7 +76,7 @@ def _jacobian_function(N: int, electronics_segment: int, mirror: bool, samples: 
     F = bounds_function(N, electronics_segment, mirror, samples, top_angle)
     out = dict(zip(F.name_out(), F(d, g)))
     q = ca.vertcat(*[out[k] for k in QUANTITIES])
-    return ca.Function("bounds_jacobian", [d, g], [q, ca.jacobian(q, ca.vertcat(d, g))])
+    return ca.Function("bounds_jacobian", [d, g], [q, ca.jacobian(q, ca.vertcat(d, g)), out["settled"]])
 
 
 def sensitivities(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *,
@@ -84,8 +89,13 @@ def sensitivities(design: RobotDesign, gait: GaitParameters = PAPER_GAIT, *,
     top = min(math.pi / 2, design.limits.body_pitch[1])
     J = _jacobian_function(design.n_segments, design.masses.electronics_segment, gait.mirror,
                            samples, top)
-    values, jac = J(parameter_values(design, gait, DESIGN_PARAMETERS),
-                    parameter_values(design, gait, GAIT_PARAMETERS))
+    values, jac, settled = J(parameter_values(design, gait, DESIGN_PARAMETERS),
+                             parameter_values(design, gait, GAIT_PARAMETERS))
+    if float(settled) < 0.5:
+        raise SensitivityError(f"the bounds cannot be differentiated at this design and gait: at some "
+                               f"phase the rigid rest takes more than {WALK_STEPS} tips about its support "
+                               f"edges to settle, more than the differentiable bounds replay, so their "
+                               f"pose (and H_max {100 * float(values[0]):.2f} cm) is not the model's")
     values, jac = np.asarray(values).ravel(), np.asarray(jac)
     params = dict(zip(PARAMETERS, map(float, parameter_values(design, gait))))
     return Sensitivities(
