@@ -43,6 +43,11 @@ __all__ = ["GaitParameters", "GaitPose", "GaitTemplate", "gait_pose", "in_stance
            "AMPLITUDE_JOINTS", "amplitude_limit", "check_gait_fits"]
 
 
+MAX_WAVE_NUMBER = 1e6
+"""Largest accepted xi: far beyond any gait (the paper's is 1.5), and below the values
+whose phases along the body overflow to NaN."""
+
+
 @dataclass(frozen=True)
 class GaitParameters:
     """Gait template parameters (angles rad, period s)."""
@@ -67,7 +72,11 @@ class GaitParameters:
     def __post_init__(self) -> None:
         for name in ("leg_amplitude", "body_amplitude", "vertical_amplitude", "lift_amplitude"):
             _set(self, name, _non_negative("gait", name, getattr(self, name), "rad"))
-        _set(self, "wave_number", _positive("gait", "wave_number", self.wave_number, ""))
+        xi = _positive("gait", "wave_number", self.wave_number, "")
+        if xi > MAX_WAVE_NUMBER:
+            raise DesignError("gait.wave_number", f"must be <= {MAX_WAVE_NUMBER:g} (waves along the body), "
+                              f"got {xi:g}", xi)
+        _set(self, "wave_number", xi)
         _set(self, "period", _positive("gait", "period", self.period, "s"))
         d = _number("gait", "duty_factor", self.duty_factor, "")
         if not 0.0 < d < 1.0:

@@ -105,3 +105,12 @@ def test_the_paper_gait_fits_the_paper_limits_and_a_doubled_lift_does_not():
     check_gait_fits(PAPER_GAIT, JointLimits())
     with pytest.raises(DesignError, match="gait.lift_amplitude must be <= 1.5708 rad"):
         check_gait_fits(PAPER_GAIT.replace(lift_amplitude=2 * PAPER_GAIT.lift_amplitude), JointLimits())
+
+
+def test_a_wave_number_past_any_gait_names_the_field():
+    """xi = 1e308 overflowed the phases along the body into NaN warnings and an error
+    about support points that named no field."""
+    from climbcap.gait import MAX_WAVE_NUMBER
+    PAPER_GAIT.replace(wave_number=MAX_WAVE_NUMBER)
+    with pytest.raises(DesignError, match=r"gait.wave_number must be <= 1e\+06 \(waves along the body\), got 1e\+308"):
+        PAPER_GAIT.replace(wave_number=1e308)
