@@ -57,7 +57,7 @@ from .errors import BusError, ModelMismatchError, PortError, ServoError
 from .protocol import INST
 
 __all__ = ["ServoBus", "BusState", "PingResult", "StartupReport", "QuietPortHandler", "packet_handler", "POLL_S",
-           "READ_ADDRESS", "READ_LENGTH", "WATCHDOG_CHECK_FRACTION", "wire_time"]
+           "READ_ADDRESS", "READ_LENGTH", "TRANSACTION_SLACK_S", "WATCHDOG_CHECK_FRACTION", "wire_time"]
 
 POLL_S = 0.0005
 """Longest wait in ``select`` per SDK read poll, s."""
@@ -76,6 +76,12 @@ result code, not the SDK's)."""
 _RETRIED = (_RX_TIMEOUT, _RX_CORRUPT, _RX_MISFIT)
 _PING, _READ, _WRITE, _REBOOT = (INST[name] for name in ("PING", "READ", "WRITE", "REBOOT"))
 
+
+TRANSACTION_SLACK_S = 0.020
+"""s: how much longer than the SDK's reply timeout (``2 x LATENCY_TIMER + 2 ms`` + wire
+time) a single-servo transaction (start-up, check, torque-off confirmation) waits. Those
+are not on the control loop's clock; a host busy for a moment (start-up on a loaded
+machine) should not fail start-up. The per-tick group read keeps the SDK's timeout."""
 
 _DRAIN_S = 0.005
 """s: waited before a retried single-servo transaction, beyond twice the latency timer,
@@ -101,6 +107,12 @@ def _port_handler_class():
 
         tx_bytes = 0
         rx_bytes = 0
+        slack_ms = 0.0
+        """Added to every reply timeout while set (single-servo transactions)."""
+
+        def setPacketTimeout(self, packet_length):
+            super().setPacketTimeout(packet_length)
+            self.packet_timeout += self.slack_ms
 
         def readPort(self, length):
             data = self.ser.read(length)
@@ -279,7 +291,11 @@ class ServoBus:
         tx = [0] * (10 + n)             # header (4), ID, LENGTH (2), INST, params, CRC (2)
         tx[4], tx[5], tx[6], tx[7] = dxl_id, (n + 3) & 0xFF, (n + 3) >> 8, instruction
         tx[8:8 + n] = params
-        rx, result, error = self._call(self.ph.txRxPacket, self.port, tx)
+        self.port.slack_ms = 1000.0 * TRANSACTION_SLACK_S
+        try:
+            rx, result, error = self._call(self.ph.txRxPacket, self.port, tx)
+        finally:
+            self.port.slack_ms = 0.0
         if result != 0:
             return b"", result, error
         if rx[5] | (rx[6] << 8) != reply_params + 4:    # LENGTH: INST, ERR, params, CRC (2)

@@ -13,8 +13,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["EXAMPLE_CONFIG", "example_config", "example_config_file", "HostStack", "LoopThread", "wait_for",
-           "PAUSE_PROOF_WATCHDOG_MS"]
+__all__ = ["EXAMPLE_CONFIG", "example_config", "example_config_file", "pause_proof", "HostStack", "LoopThread",
+           "wait_for", "PAUSE_PROOF_WATCHDOG_MS", "PAUSE_PROOF_LOSS_MS"]
 
 EXAMPLE_CONFIG = Path(__file__).with_name("robot_example.toml")
 
@@ -22,6 +22,24 @@ PAUSE_PROOF_WATCHDOG_MS = 1000
 """A Bus Watchdog (ms) for tests about something else: a host paused by other load for
 longer than the example's 80 ms would trip the emulated servos and end the trial
 ("watchdog"), which is right on a robot and noise in such a test."""
+
+PAUSE_PROOF_LOSS_MS = 500.0
+"""Lost-data limits (``[loop]`` sensor_timeout_ms, bus_timeout_ms, hold_ms) for tests
+about something else: with the example's 25 + 35 ms, a test machine that pauses its
+virtual CPU for 60 ms (steal time) ends the trial first ("bus-timeout")."""
+
+_LOSS_LIMITS = ("sensor_timeout_ms", "bus_timeout_ms", "hold_ms")
+
+
+def pause_proof(config, *, lost_data: bool = True):
+    """``config`` with the Bus Watchdog at :data:`PAUSE_PROOF_WATCHDOG_MS` and, with
+    ``lost_data``, the lost-data limits at :data:`PAUSE_PROOF_LOSS_MS`."""
+    import dataclasses
+    config = config.replace(bus=dataclasses.replace(config.bus, bus_watchdog_ms=PAUSE_PROOF_WATCHDOG_MS))
+    if lost_data:
+        config = config.replace(loop=dataclasses.replace(config.loop, **dict.fromkeys(_LOSS_LIMITS,
+                                                                                     PAUSE_PROOF_LOSS_MS)))
+    return config
 
 
 def example_config(bus: dict | None = None, **loop_overrides):
@@ -38,15 +56,22 @@ def example_config(bus: dict | None = None, **loop_overrides):
     return config
 
 
-def example_config_file(directory, old: str = "bus_watchdog_ms = 80 ",
-                        new: str = f"bus_watchdog_ms = {PAUSE_PROOF_WATCHDOG_MS} ") -> Path:
-    """A copy of the example configuration file, ``robot.toml`` in ``directory``, with the
-    first ``old`` (which must be there) replaced by ``new``: by default with the Bus
-    Watchdog at :data:`PAUSE_PROOF_WATCHDOG_MS`. Its path."""
+def example_config_file(directory, old: str | None = None, new: str | None = None) -> Path:
+    """A copy of the example configuration file, ``robot.toml`` in ``directory``: with the
+    first ``old`` (which must be there) replaced by ``new``, or by default made pause-proof
+    (:func:`pause_proof`: the Bus Watchdog and the lost-data limits widened). Its path."""
+    import re
     text = EXAMPLE_CONFIG.read_text()
-    assert old in text, f"{old!r} is not in {EXAMPLE_CONFIG.name}"
+    if old is None:
+        changes = {"bus_watchdog_ms": PAUSE_PROOF_WATCHDOG_MS} | dict.fromkeys(_LOSS_LIMITS, PAUSE_PROOF_LOSS_MS)
+        for name, value in changes.items():
+            text, n = re.subn(rf"^{name} = [0-9.]+", f"{name} = {value:g}", text, count=1, flags=re.M)
+            assert n == 1, f"{name} is not in {EXAMPLE_CONFIG.name}"
+    else:
+        assert old in text, f"{old!r} is not in {EXAMPLE_CONFIG.name}"
+        text = text.replace(old, new, 1)
     path = Path(directory) / "robot.toml"
-    path.write_text(text.replace(old, new, 1))
+    path.write_text(text)
     return path
 
 

@@ -3,8 +3,11 @@ states") within 100 ms, verified on the emulator's registers, with a clear messa
 exception leaves with the torque on; no command exceeds a joint limit.
 
 Each test runs the real host stack (driver, board, loop, safety) on the emulator with
-the example robot (29 servos) and its default safety times, lets the loop run, injects
-one fault and times how long until the emulator's last Torque Enable register went 0.
+the example robot (29 servos), lets the loop run, injects one fault and times how long
+until the emulator's last Torque Enable register went 0. The limit a test is about keeps
+the example's value (the lost-data limits 25 + 35 ms, the Bus Watchdog 80 ms); the others
+are widened (:func:`hardware.testing.pause_proof`), so that the test machine's own pauses
+do not end a trial before its fault.
 """
 
 from __future__ import annotations
@@ -24,26 +27,45 @@ from hypothesis import strategies as st
 from controller import make_controller
 from hardware.loop import LoopConfig
 from hardware.testing import (PAUSE_PROOF_WATCHDOG_MS, HostStack, LoopThread, example_config, example_config_file,
-                              wait_for)
+                              pause_proof, wait_for)
 
 LIMIT = 0.100          # s, fault to torque off
 
 
 @pytest.fixture(scope="module")
 def config():
-    """The example robot; its Bus Watchdog long, so that a host paused by other load does
-    not end a trial that is about another fault (the watchdog's own tests use 80 ms)."""
-    return example_config(bus={"bus_watchdog_ms": PAUSE_PROOF_WATCHDOG_MS})
+    """The example robot, pause-proof (:func:`hardware.testing.pause_proof`): a host paused
+    by other load does not end a trial that is about another fault. The watchdog's own
+    tests use its 80 ms, the lost-data tests the 25 + 35 ms limits (``lost_data_config``)."""
+    return pause_proof(example_config())
+
+
+@pytest.fixture(scope="module")
+def lost_data_config():
+    """The example robot's lost-data limits (25 ms, then 35 ms of hold), its Bus Watchdog
+    pause-proof."""
+    return pause_proof(example_config(), lost_data=False)
 
 
 def _running(config, controller=None, **loop_kwargs):
-    stack = HostStack.start(config)
-    ctrl = controller or make_controller("open-loop", config.design, config.gait)
-    loop = LoopThread(stack.plant, ctrl, LoopConfig(cycles=1000.0), **loop_kwargs)
-    loop.start()
-    servo = stack.emulator.servos[config.ids[0]]
-    assert wait_for(lambda: servo.goals_received >= 30, 10.0), "the loop did not start"
-    return stack, loop
+    """A started stack and loop, 30 ticks in. With the lost-data limits at 25 + 35 ms, a
+    pause of the test machine can end the trial before the fault is injected; such a
+    trial is started again (twice at most): the test is about the fault."""
+    for _ in range(3):
+        stack = HostStack.start(config)
+        ctrl = controller or make_controller("open-loop", config.design, config.gait)
+        loop = LoopThread(stack.plant, ctrl, LoopConfig(cycles=1000.0), **loop_kwargs)
+        loop.start()
+        servo = stack.emulator.servos[config.ids[0]]
+        wait_for(lambda: servo.goals_received >= 30 or not loop.is_alive(), 10.0)
+        if loop.is_alive() and servo.goals_received >= 30:
+            return stack, loop
+        loop.join(5.0)
+        stack.close()
+        ended = loop.result
+        if ended is None or ended.end not in ("bus-timeout", "sensor-timeout"):
+            break
+    raise AssertionError("the loop did not start" + (f": {ended.end}: {ended.message}" if ended else ""))
 
 
 def _fault_to_off(stack, loop, inject) -> float:
@@ -61,8 +83,8 @@ def _fault_to_off(stack, loop, inject) -> float:
     ("slow", "bus-timeout", "no good servo bus reply"),
     ("board_silent", "sensor-timeout", "no sensor board frame"),
 ])
-def test_lost_data_holds_then_torque_off(config, fault, reason, text):
-    stack, loop = _running(config)
+def test_lost_data_holds_then_torque_off(lost_data_config, fault, reason, text):
+    stack, loop = _running(lost_data_config)
     inject = {
         "corrupt_crc": lambda e: setattr(e.faults, "corrupt_crc", True),
         "drop": lambda e: setattr(e.faults, "drop_replies", -1),
@@ -80,8 +102,8 @@ def test_lost_data_holds_then_torque_off(config, fault, reason, text):
     assert "torque off" in r.torque_message
 
 
-def test_a_single_lost_reply_is_ridden_out(config):
-    stack, loop = _running(config)
+def test_a_single_lost_reply_is_ridden_out(lost_data_config):
+    stack, loop = _running(lost_data_config)
     try:
         stack.emulator.faults.drop_replies = 1
         n0 = stack.emulator.servos[1].goals_received

@@ -10,7 +10,7 @@ import struct
 import numpy as np
 import pytest
 
-from hardware.bus import READ_ADDRESS, READ_LENGTH, ServoBus
+from hardware.bus import _DRAIN_S, READ_ADDRESS, READ_LENGTH, TRANSACTION_SLACK_S, ServoBus
 from hardware.control_table import ADDR, REGISTERS
 from hardware.errors import BusError
 from hardware.emulator import Emulator
@@ -82,12 +82,19 @@ def test_a_late_write_status_is_not_a_ping_reply(stack, config):
 _DISTINCT = ("firmware_version", "operating_mode", "temperature_limit", "shutdown", "secondary_id")
 
 
-@pytest.mark.parametrize("late_ms", [10, 17, 19, 25])
-def test_a_reply_after_the_timeout_answers_no_later_read(stack, late_ms):
-    """One reply that comes after the host's reply timeout (6 ms here) is waited out:
-    neither it nor the retry's reply answers the next READ, which would shift every
-    value after it by one register (the five read here differ at the factory)."""
+@pytest.mark.parametrize("case", ["in the first drain", "early in the second try", "late in the second try",
+                                  "in the third try"])
+def test_a_reply_after_the_timeout_answers_no_later_read(stack, config, case):
+    """One reply that comes after the host's reply timeout is waited out: neither it nor
+    the retry's reply answers the next READ, which would shift every value after it by
+    one register (the five read here differ at the factory)."""
     bus, emu = stack.bus, stack.emulator
+    lt = config.bus.latency_timer_ms
+    timeout = 2 * lt + 2 + 1000 * TRANSACTION_SLACK_S          # ms, the wire time aside
+    drain = 1000 * _DRAIN_S + 2 * lt
+    late_ms = {"in the first drain": timeout + drain / 2, "early in the second try": timeout + drain + timeout / 3,
+               "late in the second try": timeout + drain + 0.9 * timeout,
+               "in the third try": 2 * (timeout + drain) + timeout / 3}[case]
     factory = {r.name: r.default for r in REGISTERS if r.name in _DISTINCT}
     assert len(set(factory.values())) == len(_DISTINCT)
     emu.faults.next_reply_delay = late_ms / 1000
