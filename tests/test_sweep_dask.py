@@ -87,3 +87,27 @@ def test_dask_local_engine_starts_and_stops_a_cluster(tmp_path):
         assert summary.outcomes == {"walked": 1}
     finally:
         engine.close()
+
+
+def test_an_interrupted_dask_sweep_keeps_what_came_back(tmp_path, client):
+    """Ctrl-C while trials have come back but are not yet handed over: they are stored;
+    the long trial still running is cancelled, and the run is "interrupted"."""
+    import time
+
+    from sim.sweep.runner import run_sweeps
+    long = spec_from_dict({"name": "long", "scenario": "none", "axes": {"seed": 0, "cycles": 400.0}})
+    short = spec_from_dict({"name": "short", "scenario": "none", "axes": {"seed": "range(5)", "cycles": 0.2}})
+    seen = []
+
+    def on_record(record):
+        seen.append(record["key"])
+        if len(seen) == 2:
+            time.sleep(1.5)                # the other worker finishes short trials meanwhile
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweeps([long, short], tmp_path / "i.db", engine=DaskEngine(client), on_record=on_record)
+    rows = _rows(tmp_path / "i.db")
+    assert set(rows) == set(seen) and len(seen) > 2 and long.plan().keys[0] not in rows
+    with ResultStore(tmp_path / "i.db", create=False) as store:
+        assert {r["status"] for r in store.runs()} == {"interrupted"}

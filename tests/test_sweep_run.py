@@ -122,6 +122,7 @@ def test_a_stopped_sweep_keeps_what_came_back_and_ends_its_workers_at_once(tmp_p
             seen.append(record["key"])
             pids[:] = pids or engine.worker_pids()
             if len(seen) == 2:
+                time.sleep(1.5)            # the other worker finishes short trials meanwhile
                 raise stop("stop")
         with pytest.raises(stop):
             run_sweeps([long, short], db, engine=engine, on_record=on_record)
@@ -134,7 +135,8 @@ def test_a_stopped_sweep_keeps_what_came_back_and_ends_its_workers_at_once(tmp_p
                 pass
         assert len(pids) == 2 and not alive, "the workers outlived the stopped sweep"
     rows, store = _rows(db)
-    assert set(rows) == set(seen) and len(seen) >= 2 and long.plan().keys[0] not in rows
+    assert set(rows) == set(seen) and long.plan().keys[0] not in rows
+    assert len(seen) > 2 if stop is KeyboardInterrupt else len(seen) == 2    # an interrupt hands over what came back
     with ResultStore(db, create=False) as store:
         assert [(r["name"], r["status"]) for r in store.runs()] == [("long", status), ("short", status)]
 

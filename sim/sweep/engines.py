@@ -300,20 +300,32 @@ class DaskEngine:
             fut = self.client.submit(run_one, task.key, task.config, key=f"climbcap-trial-{task.key}",
                                      pure=False, retries=self.retries)
             futures[fut.key] = (fut, task)
+        handled = set()
+
+        def hand_over(fut) -> None:
+            _, task = futures[fut.key]
+            try:
+                record = fut.result()
+            except Exception as exc:  # noqa: BLE001 - KilledWorker, lost data, ...
+                if type(exc).__name__ == "KilledWorker":
+                    record = _crash_record(task.key, 3, "Dask worker")
+                else:
+                    text = " ".join(str(exc).split()) or "(no message)"
+                    record = error_record(task.key, f"{type(exc).__name__}: {text}")
+            record["retries"] = 0
+            handled.add(fut.key)
+            fut.release()
+            handle(record)
+
         try:
             for fut in as_completed([f for f, _ in futures.values()]):
-                _, task = futures[fut.key]
-                try:
-                    record = fut.result()
-                except Exception as exc:  # noqa: BLE001 - KilledWorker, lost data, ...
-                    if type(exc).__name__ == "KilledWorker":
-                        record = _crash_record(task.key, 3, "Dask worker")
-                    else:
-                        text = " ".join(str(exc).split()) or "(no message)"
-                        record = error_record(task.key, f"{type(exc).__name__}: {text}")
-                record["retries"] = 0
-                fut.release()
-                handle(record)
+                hand_over(fut)
+        except KeyboardInterrupt:
+            # the trials that have come back are handed over; the rest are cancelled
+            for fut, _ in list(futures.values()):
+                if fut.key not in handled and fut.done() and not fut.cancelled():
+                    hand_over(fut)
+            raise
         finally:
             for fut, _ in futures.values():
                 if not fut.done():
