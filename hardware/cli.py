@@ -182,7 +182,7 @@ def _cmd_run(args) -> int:
     from .bus import ServoBus
     from .config import load_config
     from .errors import SafetyStop
-    from .loop import LoopConfig, run_loop
+    from .loop import LoopConfig, SignalReceived, run_loop, signals_raise
     from .plant import HardwarePlant
 
     if args.obstacle is not None:
@@ -202,13 +202,18 @@ def _cmd_run(args) -> int:
         print("climbcap: warning: no --board: FSR 0 and suspended feet on every frame", file=sys.stderr)
     bus = ServoBus(config, args.port)
     try:
-        bus.open()
-        report = bus.startup()
-        print(f"started {len(config.joints)} servos in {report.seconds * 1000:.0f} ms "
-              f"({len(report.changed)} EEPROM values set)", file=sys.stderr)
-        plant = HardwarePlant(config, bus, board, lockstep=args.lockstep)
-        result = run_loop(plant, controller, LoopConfig(rate_hz=config.loop.rate_hz, cycles=args.cycles,
-                                                        realtime=not args.lockstep))
+        with signals_raise():               # from the first Torque Enable on; the loop has its own
+            bus.open()
+            report = bus.startup()
+            print(f"started {len(config.joints)} servos in {report.seconds * 1000:.0f} ms "
+                  f"({len(report.changed)} EEPROM values set)", file=sys.stderr)
+            plant = HardwarePlant(config, bus, board, lockstep=args.lockstep)
+            result = run_loop(plant, controller, LoopConfig(rate_hz=config.loop.rate_hz, cycles=args.cycles,
+                                                            realtime=not args.lockstep))
+    except SignalReceived as exc:           # outside the loop's ticks: start-up, mostly
+        ok, message = bus.torque_off_all() if bus.port is not None else (True, "port not open")
+        raise SafetyStop(f"{exc} outside the control loop's ticks (start-up); {message}", reason="signal",
+                         torque_off=ok) from None
     except BaseException:
         if bus.port is not None:
             bus.torque_off_all()

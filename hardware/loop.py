@@ -23,6 +23,7 @@ controller per tick.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 import os
@@ -36,7 +37,7 @@ import numpy as np
 
 from .safety import HOLD, OFF, RUN, SafetyMonitor
 
-__all__ = ["LoopConfig", "LoopResult", "TimingStats", "run_loop", "SPIN_S"]
+__all__ = ["LoopConfig", "LoopResult", "TimingStats", "run_loop", "signals_raise", "SignalReceived", "SPIN_S"]
 
 SPIN_S = 0.0004
 """Seconds before a deadline that the loop stops sleeping and spins."""
@@ -151,6 +152,35 @@ class _Signals:
 
     def __exit__(self, *exc):
         for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+class SignalReceived(BaseException):
+    """SIGINT or SIGTERM outside the control loop (:func:`signals_raise`); ``name``."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+        self.name = signal.Signals(signum).name
+        super().__init__(f"stopped by {self.name}")
+
+
+@contextlib.contextmanager
+def signals_raise():
+    """SIGINT and SIGTERM raise :class:`SignalReceived` inside the block (main thread
+    only): start-up switches the torque on before the loop's own handlers (and the Bus
+    Watchdog) are in place, and a SIGTERM's default would end the process with it on.
+    :func:`run_loop` inside the block installs its own for its ticks."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handle(signum, _frame):
+        raise SignalReceived(signum)
+    old = {s: signal.signal(s, handle) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
             signal.signal(s, h)
 
 

@@ -285,6 +285,31 @@ def test_signal_to_hw_run_torque_off(config, tmp_path, signum):
     assert len(read_frames(tmp_path / "out" / "frames.jsonl").frames) >= 25
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_start_up_switches_the_torque_off(tmp_path, signum):
+    """Start-up switches the torque on servo by servo before the loop's handlers and the
+    Bus Watchdog are in place: a SIGTERM there used to end the process with servo 1 on,
+    and a SIGINT gave a traceback."""
+    from hardware.emulator import Emulator
+    emu = Emulator.for_config(example_config()).start()
+    cmd = [str(Path(sys.executable).with_name("climbcap")), "hw", "run", "--port", emu.bus_path,
+           "--board", emu.board_path, "--config", str(example_config_file(tmp_path)), "--cycles", "0.2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert wait_for(lambda: emu.servos[1].torque, 60.0), "start-up never switched a torque on"
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=30)
+        assert wait_for(emu.all_torque_off, 2.0), "torque still on"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        emu.stop()
+    name = signal.Signals(signum).name
+    assert proc.returncode == 2 and "Traceback" not in err, err
+    assert err.strip().splitlines()[-1] == (f"climbcap: error: stopped by {name} outside the control loop's ticks "
+                                            f"(start-up); torque off on all 29 servos (confirmed)"), err
+
+
 _CONFIG = example_config()
 
 
