@@ -85,6 +85,8 @@ def decode_frame(block: bytes) -> BoardFrame:
     version, seq, t, f0, f1, n = _HEAD.unpack_from(payload)
     if version != VERSION:
         raise FrameError(f"unsupported frame version {version} (this host reads {VERSION})")
+    if n > MAX_ELECTRODES:
+        raise FrameError(f"{n} electrodes, more than the format's {MAX_ELECTRODES}")
     if len(payload) != _HEAD.size + 2 * n:
         raise FrameError(f"length {len(payload)} does not match {n} electrodes")
     electrodes = struct.unpack_from(f"<{n}H", payload, _HEAD.size)

@@ -172,10 +172,15 @@ def _number(path, table: dict, section: str, key: str, default, lo=None, hi=None
     name = f"{section}.{key}"
     if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
         raise ConfigError(path, f"must be {'an integer' if integer else 'a number'}, got {value!r}", name)
-    if not math.isfinite(value) or (lo is not None and value < lo) or (hi is not None and value > hi):
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:               # TOML integers have no size limit
+        finite = False
+    if not finite or (lo is not None and value < lo) or (hi is not None and value > hi):
         rule = (f"in {lo}..{hi}" if lo is not None and hi is not None else f">= {lo}" if lo is not None
                 else f"<= {hi}" if hi is not None else "finite")
-        raise ConfigError(path, f"must be {rule}{' ' + unit if unit else ''}, got {value!r}", name)
+        shown = repr(value) if len(repr(value)) <= 24 else f"{repr(value)[:12]}... ({len(repr(value))} digits)"
+        raise ConfigError(path, f"must be {rule}{' ' + unit if unit else ''}, got {shown}", name)
     return value
 
 
@@ -190,10 +195,10 @@ def _design(path, spec) -> tuple[RobotDesign, GaitParameters]:
     from climbcap.errors import ClimbcapError
     from climbcap.gait import PAPER_GAIT
     from climbcap.presets import PRESETS, preset
+    if spec is not None and not isinstance(spec, str):
+        raise ConfigError(path, f"must be a preset name or a design file path, got {spec!r}", "robot.design")
     if spec is None or spec in PRESETS:
         return preset(spec or "paper"), PAPER_GAIT
-    if not isinstance(spec, str):
-        raise ConfigError(path, f"must be a preset name or a design file path, got {spec!r}", "robot.design")
     file = Path(spec)
     if not file.is_absolute() and path is not None:
         file = Path(path).parent / file
@@ -222,9 +227,13 @@ def parse_config(data: dict[str, Any], path: str | Path | None = None) -> RobotC
     fast = b.get("fast_sync_read", True)
     if not isinstance(fast, bool):
         raise ConfigError(path, f"must be true or false, got {fast!r}", "bus.fast_sync_read")
+    watchdog = int(_number(path, b, "bus", "bus_watchdog_ms", 80, lo=0, hi=2540, integer=True, unit="ms"))
+    if watchdog % 20:
+        raise ConfigError(path, f"must be a multiple of 20 ms (the register's unit; 0 = off), got {watchdog}",
+                          "bus.bus_watchdog_ms")
     bus = BusSettings(baud, float(_number(path, b, "bus", "latency_timer_ms", 2.0, lo=0, hi=100)),
                       int(_number(path, b, "bus", "return_delay_us", 0, lo=0, hi=508, integer=True)),
-                      int(_number(path, b, "bus", "bus_watchdog_ms", 80, lo=0, hi=2540, integer=True)), fast)
+                      watchdog, fast)
 
     bd = _section(path, data, "board")
     _unknown(path, bd, "board", ("baudrate", "electrodes"))
@@ -235,7 +244,8 @@ def parse_config(data: dict[str, Any], path: str | Path | None = None) -> RobotC
                           f"foot_1_left, foot_1_right, ...), got {electrodes!r}", "board.electrodes")
     if len(set(electrodes)) != len(electrodes):
         raise ConfigError(path, f"names an electrode twice: {electrodes!r}", "board.electrodes")
-    board = BoardSettings(int(_number(path, bd, "board", "baudrate", 115200, integer=True, lo=1200)),
+    board = BoardSettings(int(_number(path, bd, "board", "baudrate", 115200, integer=True, lo=1200, hi=12_000_000,
+                                      unit="baud")),
                           tuple(electrodes))
 
     lp = _section(path, data, "loop")

@@ -82,6 +82,10 @@ def test_model_mismatch(emu, capsys, tmp_path):
     ("min_deg = -45, max_deg = 45 }", "min_deg = nan, max_deg = 45 }", ("joints.body_yaw_1.min_deg must be finite, got nan",)),
     ("baudrate = 1000000", "baudrate = 1000001", ("bus.baudrate must be a rate dynamixel-sdk can open",)),
     ('model = "2XL430-W250"', 'model = "AX-12"', ("unknown servo model 'AX-12'",)),
+    ('design = "paper"', 'design = ["paper"]', ("robot.design must be a preset name or a design file path",)),
+    ("rate_hz = 100", "rate_hz = 1" + "0" * 400, ("loop.rate_hz must be in 1..1000 Hz, got 100000000000... (401 digits)",)),
+    ("baudrate = 115200", "baudrate = " + "9" * 30, ("board.baudrate must be in 1200..12000000 baud",)),
+    ("bus_watchdog_ms = 80 ", "bus_watchdog_ms = 50 ", ("bus.bus_watchdog_ms must be a multiple of 20 ms",)),
 ])
 def test_malformed_config(capsys, tmp_path, old, new, needles):
     cfg = example_config_file(tmp_path, old, new)

@@ -112,6 +112,19 @@ def test_board_frame_crc_detects_single_bit_flips(frame, data):
         decode_frame(cobs.encode(bytes(raw)))
 
 
+def test_a_frame_past_the_formats_electrode_count_is_bad():
+    """n is 0..48 (MAX_ELECTRODES): a frame claiming 60, CRC and length consistent, is a
+    bad frame, as encode_frame refuses to write one."""
+    import struct
+
+    from hardware.board_frame import MAX_ELECTRODES, crc_ccitt
+    n = MAX_ELECTRODES + 12
+    payload = struct.pack("<BHIHHB", 1, 5, 7, 2000, 5000, n) + struct.pack(f"<{n}H", *[9999] * n)
+    crc = crc_ccitt(payload)
+    with pytest.raises(FrameError, match="60 electrodes, more than the format's 48"):
+        decode_frame(cobs.encode(payload + bytes([crc & 0xFF, crc >> 8])))
+
+
 def test_board_frame_layout_byte_by_byte():
     # the documented layout: version, seq, time, fsr0, fsr1, n, electrodes, CRC (LE)
     wire = encode_frame(BoardFrame(0x0102, 0x0A0B0C0D, (300, 1023), (5, 250)))
