@@ -56,7 +56,10 @@ def _number(section: str, name: str, value: Any, unit: str) -> float:
     where = f"{section}.{name}" if section else name
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise DesignError(where, f"must be a number{_in_unit(unit)}, got {value!r}", value)
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:               # an integer past the float range (TOML and JSON allow it)
+        raise DesignError(where, f"must be finite, got an integer of {len(str(abs(value)))} digits", None) from None
     if not math.isfinite(value):
         raise DesignError(where, f"must be finite, got {value}", value)
     return value

@@ -147,13 +147,17 @@ class SensorFrame:
         for name, value in (("time", time), ("phase", phase)):
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
                 raise SensorError(f"{name} must be a number, got {value!r}")
-            if not math.isfinite(float(value)):
+            try:
+                v = float(value)
+            except OverflowError:               # an integer past the float range
+                raise SensorError(f"{name} must be finite, got an integer of {len(str(abs(value)))} digits") from None
+            if not math.isfinite(v):
                 raise SensorError(f"{name} must be finite, got {value}")
             if abs(float(value)) > MAX_CLOCK:
                 raise SensorError(f"{name} must be within +/-{MAX_CLOCK:g}, got {value}")
         try:
             q = np.asarray(joints, dtype=float)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise SensorError(f"joints must be {len(layout)} numbers, got {joints!r}") from None
         if q.shape != (len(layout),):
             raise SensorError(f"joints must have {len(layout)} angles, got shape {q.shape}")

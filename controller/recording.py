@@ -181,7 +181,7 @@ def _header(path: Path, data: Any, design: RobotDesign | None):
     if missing:
         fail(f"the header has no {', '.join(repr(k) for k in missing)}")
     version = data["version"]
-    if isinstance(version, bool) or version != VERSION:
+    if not isinstance(version, int) or isinstance(version, bool) or version != VERSION:
         fail(f"unsupported version {version!r} (this reader reads version {VERSION})")
     n = data["n_segments"]
     if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= MAX_SEGMENTS:
@@ -199,7 +199,7 @@ def _header(path: Path, data: Any, design: RobotDesign | None):
             return None
         try:
             return parse(data[key])
-        except (DesignError, TypeError) as exc:
+        except (DesignError, TypeError, OverflowError) as exc:
             fail(f"{key}: {exc}")
 
     stored = optional("design", design_from_dict)
@@ -229,7 +229,7 @@ def _frame(path: Path, lineno: int, data: Any, layout: JointLayout) -> SensorFra
         return SensorFrame.checked(layout, data["t"], data["phase"], data["q"], data["fsr"], data["cap"])
     except SensorError as exc:
         raise RecordingFrameError(path, _json_names(str(exc)), lineno) from None
-    except (TypeError, ValueError) as exc:    # e.g. a string among the angles
+    except (TypeError, ValueError, OverflowError) as exc:    # a string among the angles, 10**400
         raise RecordingFrameError(path, f"malformed frame: {exc}", lineno) from None
 
 
@@ -277,6 +277,8 @@ def _read(path: Path, fh: TextIO, design: RobotDesign | None) -> Recording:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise RecordingError(path, f"not JSON: {exc.msg} (column {exc.colno})", lineno) from None
+        except (ValueError, RecursionError) as exc:    # a number of > 4300 digits, nesting too deep
+            raise RecordingError(path, f"not JSON this reader takes: {exc}", lineno) from None
         if header is None:
             header = _header(path, data, design)
             layout = header[-1]

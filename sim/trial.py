@@ -73,6 +73,12 @@ START_OVERLAP = 0.002
 """Deepest a robot geom may start inside an obstacle geom, m (more: :class:`SimModelError`)."""
 
 
+MAX_TICKS = 1_000_000
+"""Most control ticks a trial runs (10^4 s at 100 Hz, 67 times the paper's longest
+trial): its series take 56 bytes a tick and its decision log more, and it runs for
+hours; the arrays are allocated when the trial starts."""
+
+
 @dataclass(frozen=True)
 class TrialConfig:
     """Everything that defines a trial (and, with the versions, its result)."""
@@ -98,6 +104,11 @@ class TrialConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value}")
+        seconds = self.cycles * self.gait.period
+        if seconds * self.control_rate > MAX_TICKS:
+            raise ValueError(f"cycles: {self.cycles:g} cycles of {self.gait.period:g} s at {self.control_rate:g} Hz "
+                             f"are {seconds * self.control_rate:.3g} control ticks, more than a trial logs "
+                             f"({MAX_TICKS:.0e}; the paper's longest trial is 150 s, 15000 ticks)")
         check_gait_fits(self.gait, self.design.limits)
 
 

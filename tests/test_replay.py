@@ -145,6 +145,30 @@ def test_read_errors(tmp_path, log_path, paper):
         read_frames(p)
 
     header = json.loads(lines[0])
+    header["version"] = 1.0                                    # "the integer 1"
+    p = _rewrite(tmp_path / "c1.jsonl", [json.dumps(header)] + lines[1:])
+    with pytest.raises(RecordingError, match=r"line 1: unsupported version 1\.0"):
+        read_frames(p)
+
+    # numbers JSON allows but a float cannot hold, or the parser refuses: each a one-line error
+    big = "1" + "0" * 400
+    frame = json.loads(lines[3])
+    p = _rewrite(tmp_path / "e.jsonl", lines[:3] + [json.dumps(frame).replace('"t": ', f'"t": {big}, "x": ', 1)])
+    with pytest.raises(RecordingError, match=r"line 4: t \(time\) must be finite, got an integer of 401 digits"):
+        read_frames(p)
+    p = _rewrite(tmp_path / "f.jsonl", lines[:3] + ['{"t": 1' + "0" * 5000 + "}"])
+    with pytest.raises(RecordingError, match=r"line 4: not JSON this reader takes: Exceeds the limit"):
+        read_frames(p)
+    p = _rewrite(tmp_path / "g.jsonl", lines[:3] + ["[" * 100000 + "]" * 100000])
+    with pytest.raises(RecordingError, match=r"line 4: not JSON this reader takes: maximum recursion depth"):
+        read_frames(p)
+    header = json.loads(lines[0])
+    header["design"]["mu"] = 0
+    p = _rewrite(tmp_path / "h.jsonl", [json.dumps(header).replace('"mu": 0', f'"mu": {big}')] + lines[1:])
+    with pytest.raises(RecordingError, match=r"line 1: design: mu must be finite, got an integer of 401 digits"):
+        read_frames(p)
+
+    header = json.loads(lines[0])
     header["joint_names"][0] = "yaw_1"
     p = _rewrite(tmp_path / "d.jsonl", [json.dumps(header)] + lines[1:])
     with pytest.raises(RecordingError, match="joint_names do not match.*'yaw_1'"):

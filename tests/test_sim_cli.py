@@ -150,6 +150,7 @@ def test_plot_and_video(tmp_path, capsys):
     (["--vertical-amplitude", "inf"], ["--vertical-amplitude"]),
     (["--cycles", "0"], ["--cycles must be a finite number > 0"]),
     (["--cycles", "nan"], ["--cycles"]),
+    (["--cycles", "1e7"], ["1e+07 cycles of 3 s at 100 Hz are 3e+09 control ticks, more than a trial logs"]),
     (["--seed", "-3"], ["--seed must be an integer >= 0"]),
     (["--seed", "1.5"], ["--seed"]),
     (["--yaw", "nan"], ["--yaw must be a finite number"]),

@@ -43,6 +43,10 @@ def test_bad_trial_configuration_is_a_clear_error(paper):
         TrialConfig(paper, controller="pid")
     with pytest.raises(ValueError, match="cycles must be > 0"):
         TrialConfig(paper, cycles=0)
+    from sim.trial import MAX_TICKS
+    TrialConfig(paper, cycles=0.999 * MAX_TICKS / 300)         # 3 s at 100 Hz: just under the most ticks
+    with pytest.raises(ValueError, match="more than a trial logs"):        # its arrays: 67 GB at 1e7 cycles
+        TrialConfig(paper, cycles=1.001 * MAX_TICKS / 300)
     with pytest.raises(ValueError, match="controller must be one of"):
         make_controller("nope", paper)
 
