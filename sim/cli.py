@@ -583,14 +583,19 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+MAX_REPRODUCE_TRIALS = 100_000
+"""Most ``reproduce --trials`` per scenario (the acceptance counts use 240)."""
+
+
 def _cmd_reproduce(args) -> int:
     import json
 
     from .reproduce import DEFAULT_SCENARIOS, reproduce
     from .scenarios import scenario
     trials = _number("--trials", args.trials, low=0.0)
-    if trials != int(trials):
-        raise _error(f"--trials must be an integer >= 1, got {args.trials!r}")
+    if trials != int(trials) or not 1 <= trials <= MAX_REPRODUCE_TRIALS:
+        raise _error(f"--trials must be an integer from 1 to {MAX_REPRODUCE_TRIALS} (per scenario), "
+                     f"got {args.trials!r}")
     try:
         workers = int(args.workers)
     except ValueError:
@@ -608,8 +613,13 @@ def _cmd_reproduce(args) -> int:
     from .reproduce import FEEDBACK_CONTROLLERS
     if args.feedback not in FEEDBACK_CONTROLLERS:
         raise _error(f"--feedback must be one of {', '.join(FEEDBACK_CONTROLLERS)}, got {args.feedback!r}")
-    result = reproduce(args.out, trials=int(trials), workers=workers, scenarios=names, design=args.design,
-                       plots=not args.no_plots, progress=None, feedback=args.feedback)
+    try:
+        result = reproduce(args.out, trials=int(trials), workers=workers, scenarios=names, design=args.design,
+                           plots=not args.no_plots, progress=None, feedback=args.feedback)
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished trials are in {args.out}/reproduce.db; run the same command again "
+              f"to resume", file=sys.stderr)
+        return 130
     if args.json:
         print(json.dumps(result.as_dict(), indent=2))
     else:

@@ -105,6 +105,8 @@ class ScenarioResult:
     """Lowest and highest head joint x where the failed trials ended, m (None: no failure)."""
     far_x: float | None = None
     """The obstacle's far edge, m (the head must pass it)."""
+    not_results: int = 0
+    """``error`` and ``diverged`` trials: in ``outcomes``, not in ``trials`` or the rate."""
 
     def failures_ended(self) -> str:
         """Where the failed trials' heads ended, against the far edge (markdown cell)."""
@@ -119,6 +121,7 @@ class ScenarioResult:
                 "paper_successes": list(self.paper_successes) if self.paper_successes else None,
                 "trials": self.trials, "successes": self.successes, "wilson_95": list(self.interval),
                 "mean_time_to_cross_s": self.mean_time_to_cross, "outcomes": self.outcomes,
+                "not_results": self.not_results,
                 "failed_heads_x_m": list(self.failed_heads) if self.failed_heads else None, "far_x_m": self.far_x}
 
 
@@ -139,7 +142,8 @@ class ReproductionResult:
         for r in self.scenarios:
             lo, hi = r.interval
             t = "n/a" if r.mean_time_to_cross is None else f"{r.mean_time_to_cross:.1f} s"
-            lines.append(f"| {r.name} ({r.description}) | {r.paper} | {r.successes} / {r.trials} | "
+            apart = f" (+{r.not_results} not results)" if r.not_results else ""
+            lines.append(f"| {r.name} ({r.description}) | {r.paper} | {r.successes} / {r.trials}{apart} | "
                          f"{100 * lo:.0f}-{100 * hi:.0f} % | {t} | {format_outcomes(r.outcomes)} | {r.failures_ended()} |")
         return "\n".join(lines)
 
@@ -154,6 +158,7 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     """Run (or resume) the reproduction into folder ``out``; see the module docs. ``feedback``
     is the controller of the feedback scenarios (:data:`FEEDBACK_CONTROLLERS`)."""
     from sim.sweep import make_engine, run_sweeps, wilson_interval
+    from sim.sweep.report import NOT_RESULTS
     from sim.sweep.store import ResultStore
 
     from .scenarios import scenario
@@ -175,12 +180,12 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     results = []
     with ResultStore(db, create=False) as store:
         for s, plan in zip(chosen, plans):
-            rows = [store.row(k) for k in plan.keys]
-            rows = [r for r in rows if r is not None]
-            modes = [paper_outcome(s, r) for r in rows]
+            stored = [r for r in (store.row(k) for k in plan.keys) if r is not None]
             outcomes: dict[str, int] = {}
-            for mode in modes:
+            for mode in (paper_outcome(s, r) for r in stored):
                 outcomes[mode] = outcomes.get(mode, 0) + 1
+            rows = [r for r in stored if r["outcome"] not in NOT_RESULTS]        # error, diverged: apart
+            modes = [paper_outcome(s, r) for r in rows]
             wins = [r for r, mode in zip(rows, modes) if mode == "success"]
             times = [r["time_to_success"] for r in wins if r["time_to_success"] is not None]
             heads = [r["final_head_x"] for r, mode in zip(rows, modes)
@@ -189,7 +194,8 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
             results.append(ScenarioResult(
                 s.name, s.description, s.paper, s.paper_successes, len(rows), len(wins),
                 tuple(wilson_interval(len(wins), len(rows))), sum(times) / len(times) if times else None,
-                outcomes, [r["key"] for r in rows], (min(heads), max(heads)) if heads else None, far))
+                outcomes, [r["key"] for r in stored], (min(heads), max(heads)) if heads else None, far,
+                len(stored) - len(rows)))
         result = ReproductionResult(results, out, time.perf_counter() - start, ran, skipped, feedback=feedback)
         if plots:
             result.files.update(_plots(store, results, out, specs[0].design, specs[0].gait, feedback))

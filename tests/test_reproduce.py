@@ -34,6 +34,7 @@ def test_reproduce_writes_the_table_and_resumes(tmp_path, capsys):
     (["--scenarios", "box-99"], "unknown scenario"),
     (["--trials", "0"], "--trials"),
     (["--trials", "2.5"], "--trials"),
+    (["--trials", "1e10"], "--trials must be an integer from 1 to 100000 (per scenario)"),
     (["--workers", "0"], "--workers"),
     (["--scenarios", ","], "names no scenario"),
     (["--scenarios", "open-loop-box-5,box-15,open-loop-box-5"], "names open-loop-box-5 more than once"),
@@ -43,6 +44,21 @@ def test_bad_input_is_one_line(tmp_path, capsys, argv, needle):
     code, _, err = run(capsys, "reproduce", "--out", str(tmp_path / "x"), *argv)
     assert code == 2 and err.count("\n") == 1 and needle in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_a_diverged_trial_is_kept_apart_from_the_rate(tmp_path, capsys):
+    """mu = 1e308 makes the simulation run away: that trial is no result, so the table
+    counts 0 trials (not a failure of 1) and gives no head position for it."""
+    import json
+    design = tmp_path / "runaway.toml"
+    design.write_text('base = "paper"\nmu = 1e308\n')
+    code, text, err = run(capsys, "reproduce", "--trials", "1", "--scenarios", "box-15", "--no-plots", "--json",
+                          "--out", str(tmp_path / "r"), "--design", str(design))
+    assert code == 0, err
+    row = json.loads(text)["scenarios"][0]
+    assert row["outcomes"] == {"diverged": 1}
+    assert (row["trials"], row["successes"], row["not_results"], row["failed_heads_x_m"]) == (0, 0, 1, None)
+    assert "| 0 / 0 (+1 not results) |" in (tmp_path / "r" / "reproduce.md").read_text()
 
 
 def test_a_pile_exit_that_never_went_over_the_summit_is_not_the_papers_success():
