@@ -28,6 +28,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from climbcap.gait import PAPER_GAIT
+
 __all__ = ["DEFAULT_SCENARIOS", "FEEDBACK_CONTROLLERS", "ScenarioResult", "ReproductionResult", "reproduce",
            "format_outcomes", "paper_outcome", "reproduction_configs", "reproduction_specs", "scenario_spec"]
 
@@ -44,14 +46,15 @@ with the simulator's choices (:func:`controller.sim_feedback_config`)."""
 
 
 def scenario_spec(scenario, design: str = "paper", trials: int = 10, mu: float = 0.5,
-                  feedback: str = "feedback") -> dict:
+                  feedback: str = "feedback", gait=PAPER_GAIT) -> dict:
     """The sweep spec (a dict for :func:`sim.sweep.spec_from_dict`) of ``trials``
-    randomized runs of ``scenario`` (a :class:`sim.scenarios.Scenario`); a feedback
+    randomized runs of ``scenario`` (a :class:`sim.scenarios.Scenario`) by ``design``
+    walking ``gait`` (its period turns a budget in seconds into cycles); a feedback
     scenario runs controller ``feedback`` (:data:`FEEDBACK_CONTROLLERS`)."""
     if feedback not in FEEDBACK_CONTROLLERS:
         raise ValueError(f"feedback must be one of {', '.join(FEEDBACK_CONTROLLERS)}, got {feedback!r}")
     controller = feedback if scenario.controller == "feedback" else scenario.controller
-    axes = {"controller": [controller], "seed": f"range({trials})", "cycles": float(scenario.cycles),
+    axes = {"controller": [controller], "seed": f"range({trials})", "cycles": float(scenario.budget_cycles(gait)),
             "start_offset": "uniform(-0.02,0.02)", "yaw": f"uniform({-_YAW!r},{_YAW!r})",
             "mu": f"uniform({0.9 * mu!r},{1.1 * mu!r})"}
     if scenario.vertical_amplitude is not None:
@@ -72,8 +75,9 @@ def reproduction_specs(scenarios, design: str = "paper", trials: int = 10, feedb
     ``design``'s own mu (a preset name or a design file)."""
     from sim.sweep import spec_from_dict
     from sim.sweep.spec import load_base_design
-    mu = load_base_design(design)[0].mu
-    return [spec_from_dict(scenario_spec(s, design, trials, mu=mu, feedback=feedback)) for s in scenarios]
+    base, gait, _ = load_base_design(design)
+    return [spec_from_dict(scenario_spec(s, design, trials, mu=base.mu, feedback=feedback, gait=gait))
+            for s in scenarios]
 
 
 def reproduction_configs(name: str, trials: int = 10, feedback: str = "feedback", design: str = "paper") -> list:

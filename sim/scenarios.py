@@ -9,7 +9,8 @@ friction within +-10 %.
 
 Budgets. The paper gives 14 cycles for the boxes, 10 for the bundled cylinders and the
 open-loop runs, 150 s for the two obstacles and 80 s for the pipe; for the shifting pile
-it gives none, so the pile gets 150 s like the other long course.
+it gives none, so the pile gets 150 s like the other long course. A budget in seconds
+stays in seconds when a design file changes the gait's period.
 
 The bundled cylinders are stacked with ``layers=nearest``: with 9 cm tubes the paper's
 "15 cm" and "25 cm" bundles are 2 and 3 layers (16.8 and 24.6 cm tops).
@@ -49,6 +50,13 @@ class Scenario:
     needs_summit: bool = False
     """The paper's success also asks that the head went over the heap's summit first
     (the pile: "reached the peak and exited"); see :mod:`sim.summit`."""
+    seconds: float | None = None
+    """The budget in seconds, where the paper gives one (``cycles`` is then its value at
+    the paper's 3 s period); :meth:`budget_cycles` turns it into cycles of the gait run."""
+
+    def budget_cycles(self, gait) -> float:
+        """The budget in cycles of ``gait``: ``seconds`` over its period, else ``cycles``."""
+        return self.cycles if self.seconds is None else self.seconds / gait.period
 
     def trial(self, design, gait, seed: int = 0, *, randomize: bool = False, settings=None):
         """The :class:`sim.trial.TrialConfig` of this scenario for ``seed``. ``randomize``
@@ -66,7 +74,7 @@ class Scenario:
             design = dataclasses.replace(design, mu=float(design.mu * rng.uniform(0.9, 1.1)))
         extra = {} if settings is None else {"settings": settings}
         return TrialConfig(design, parse_obstacle(self.obstacle), controller=self.controller, gait=gait,
-                           cycles=self.cycles, seed=seed, start_offset=offset, yaw=yaw, **extra)
+                           cycles=self.budget_cycles(gait), seed=seed, start_offset=offset, yaw=yaw, **extra)
 
 
 _WAVE = 2.0 * math.pi / 9.0          # the paper's largest stable A_v for the open-loop runs
@@ -81,13 +89,15 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
     Scenario("cylinders-25", "cylinders:height=0.25,layers=nearest", "feedback", 10, "passes (10 / 10)",
              (10, 10), description="feedback controller, bundled 9 cm tubes, 3 layers (24.6 cm), 10 cycles"),
     Scenario("two-obstacles", "two-boxes", "feedback", 50, "passes within 150 s (5 / 5)", (5, 5),
-             description="feedback controller, boxes of 15 and 13 cm 0.5 m apart with metal beams, 150 s"),
+             description="feedback controller, boxes of 15 and 13 cm 0.5 m apart with metal beams, 150 s",
+             seconds=150.0),
     Scenario("pile", "pile", "feedback", 50, "reaches the peak and exits (5 / 5)", (5, 5),
              description="feedback controller, pile of shifting 9 cm cylinders 5-15 cm long, "
                          "60 x 60 cm, up to 20 cm, 150 s; success: the head over the settled top "
-                         "layer, then out", needs_summit=True),
+                         "layer, then out", needs_summit=True, seconds=150.0),
     Scenario("pipe", "pipe", "feedback", 80.0 / 3.0, "traversed in 80 s", None,
-             description="feedback controller, 3 m pipe of 0.2 m radius with robot-sized rocks, 80 s"),
+             description="feedback controller, 3 m pipe of 0.2 m radius with robot-sized rocks, 80 s",
+             seconds=80.0),
     Scenario("open-loop-box-5", "box:0.05", "open-loop-flat", 10, "passes", None, 0.0,
              "open loop without the vertical wave, 5 cm box, 10 cycles"),
     Scenario("open-loop-box-10", "box:0.1", "open-loop-flat", 10, "stuck after two segments", None, 0.0,

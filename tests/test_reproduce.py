@@ -152,3 +152,20 @@ def test_the_table_says_how_the_failures_ended_and_where(tmp_path, capsys):
     assert lo <= hi < row["far_x_m"] == pytest.approx(0.45)
     table = (out / "reproduce.md").read_text()
     assert "failures: head ended at" in table and "(far edge 0.45 m)" in table
+
+
+def test_a_budget_in_seconds_stays_in_seconds_for_another_gait_period(tmp_path):
+    """The paper gives the pipe 80 s and the two obstacles 150 s; with a 6 s gait period
+    they are 13.3 and 25 cycles (they were 26.7 and 50: 160 s and 300 s), while the boxes'
+    14 cycles stay cycles."""
+    from climbcap import PAPER_GAIT, preset
+    from sim.reproduce import reproduction_specs
+    from sim.scenarios import scenario
+    design = tmp_path / "slow.toml"
+    design.write_text('base = "paper"\n[gait]\nperiod = 6.0\n')
+    pipe, box = reproduction_specs([scenario("pipe"), scenario("box-15")], str(design), trials=1)
+    (pipe_trial,), (box_trial,) = pipe.plan().trials, box.plan().trials
+    assert pipe_trial.config["cycles"] * pipe_trial.config["gait"]["period"] == pytest.approx(80.0)
+    assert box_trial.config["cycles"] == 14.0
+    assert scenario("two-obstacles").trial(preset("paper"), PAPER_GAIT.replace(period=6.0)).cycles == 25.0
+    assert scenario("pipe").budget_cycles(PAPER_GAIT) == scenario("pipe").cycles            # 3 s: as before
