@@ -40,7 +40,7 @@ from .design import _number, _non_negative, _positive, _set
 from .errors import DesignError
 
 __all__ = ["GaitParameters", "GaitPose", "GaitTemplate", "gait_pose", "in_stance", "phase_grid", "PAPER_GAIT", "STANCE_TIE",
-           "AMPLITUDE_JOINTS", "amplitude_limit", "check_gait_fits"]
+           "AMPLITUDE_JOINTS", "amplitude_limit", "check_gait_fits", "MAX_WAVE_NUMBER"]
 
 
 MAX_WAVE_NUMBER = 1e6

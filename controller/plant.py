@@ -153,7 +153,7 @@ class SensorFrame:
                 raise SensorError(f"{name} must be finite, got an integer of {len(str(abs(value)))} digits") from None
             if not math.isfinite(v):
                 raise SensorError(f"{name} must be finite, got {value}")
-            if abs(float(value)) > MAX_CLOCK:
+            if abs(v) > MAX_CLOCK:
                 raise SensorError(f"{name} must be within +/-{MAX_CLOCK:g}, got {value}")
         try:
             q = np.asarray(joints, dtype=float)

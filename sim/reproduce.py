@@ -25,6 +25,7 @@ import dataclasses
 import json
 import math
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -185,14 +186,13 @@ def reproduce(out, *, trials: int = 10, workers: int = 1, scenarios=DEFAULT_SCEN
     with ResultStore(db, create=False) as store:
         for s, plan in zip(chosen, plans):
             stored = [r for r in (store.row(k) for k in plan.keys) if r is not None]
-            outcomes: dict[str, int] = {}
-            for mode in (paper_outcome(s, r) for r in stored):
-                outcomes[mode] = outcomes.get(mode, 0) + 1
-            rows = [r for r in stored if r["outcome"] not in NOT_RESULTS]        # error, diverged: apart
-            modes = [paper_outcome(s, r) for r in rows]
-            wins = [r for r, mode in zip(rows, modes) if mode == "success"]
+            modes = [paper_outcome(s, r) for r in stored]
+            outcomes = dict(Counter(modes))
+            counted = [(r, mode) for r, mode in zip(stored, modes) if r["outcome"] not in NOT_RESULTS]
+            rows = [r for r, _ in counted]                                     # error, diverged: apart
+            wins = [r for r, mode in counted if mode == "success"]
             times = [r["time_to_success"] for r in wins if r["time_to_success"] is not None]
-            heads = [r["final_head_x"] for r, mode in zip(rows, modes)
+            heads = [r["final_head_x"] for r, mode in counted
                      if mode != "success" and r.get("final_head_x") is not None]
             far = next((r["far_x"] for r in rows if r.get("far_x") is not None), None)
             results.append(ScenarioResult(

@@ -141,6 +141,10 @@ class ProcessEngine:
             self._pool = self._new_pool()
         limit = 2 * self.workers
 
+        def hand_over(task, record) -> None:
+            record["retries"] = crashes[task.key]
+            handle(record)
+
         def submit(task, source: deque) -> bool:
             try:
                 inflight[self._pool.submit(run_one, task.key, task.config)] = task
@@ -168,8 +172,7 @@ class ProcessEngine:
                         except BrokenProcessPool:
                             broken.append(task)
                             continue
-                        record["retries"] = crashes[task.key]
-                        handle(record)
+                        hand_over(task, record)
                 if ok and not broken:
                     continue
                 # a worker died: every future still in flight fails too; keep what finished
@@ -181,38 +184,33 @@ class ProcessEngine:
                     except BaseException:  # noqa: BLE001 - broken or cancelled: rerun it
                         broken.append(task)
                         continue
-                    record["retries"] = crashes[task.key]
-                    handle(record)
+                    hand_over(task, record)
                 inflight.clear()
                 self.crashes += 1
                 alone = len(broken) == 1
                 for task in broken:
                     crashes[task.key] += 1
                     if alone and crashes[task.key] >= self.max_crashes:
-                        record = _crash_record(task.key, crashes[task.key], "worker process")
-                        record["retries"] = crashes[task.key]
-                        handle(record)
+                        hand_over(task, _crash_record(task.key, crashes[task.key], "worker process"))
                     elif alone:
                         suspects.appendleft(task)
                     else:
                         suspects.append(task)
                 self._pool = self._new_pool()
         except BaseException as exc:
-            self._stop_now(inflight, crashes, handle if isinstance(exc, KeyboardInterrupt) else None)
+            self._stop_now(inflight, hand_over if isinstance(exc, KeyboardInterrupt) else None)
             raise
 
-    def _stop_now(self, inflight: dict, crashes: Counter, handle) -> None:
+    def _stop_now(self, inflight: dict, hand_over) -> None:
         """An interrupt or a failure: hand over the trials that have come back (with
-        ``handle``, when given), then end the workers at once: waiting for the running
-        trials would only delay the exit (the pool drops their results on shutdown);
-        they run again when the sweep resumes."""
+        ``hand_over(task, record)``, when given), then end the workers at once: waiting for
+        the running trials would only delay the exit (the pool drops their results on
+        shutdown); they run again when the sweep resumes."""
         try:
-            for fut, task in list(inflight.items()) if handle is not None else ():
+            for fut, task in list(inflight.items()) if hand_over is not None else ():
                 if fut.done() and not fut.cancelled() and fut.exception() is None:
-                    record = fut.result()
-                    record["retries"] = crashes[task.key]
                     inflight.pop(fut)
-                    handle(record)
+                    hand_over(task, fut.result())
         finally:
             pool, self._pool = self._pool, None
             if pool is not None:
